@@ -1,0 +1,1 @@
+"""Running SPICE, comparing it with bioflight.models, and writing the report."""

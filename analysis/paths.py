@@ -1,0 +1,12 @@
+"""Where the project's files are (resolved from this package's location)."""
+
+from pathlib import Path
+
+__all__ = ["ROOT", "SPICE_DIR", "MODELS_LIB_DIR", "STAGES_DIR", "VALUES_FILE", "BUILD_DIR"]
+
+ROOT = Path(__file__).resolve().parent.parent
+SPICE_DIR = ROOT / "spice"
+MODELS_LIB_DIR = SPICE_DIR / "models"
+STAGES_DIR = SPICE_DIR / "stages"
+VALUES_FILE = STAGES_DIR / "values.inc"
+BUILD_DIR = ROOT / "build"

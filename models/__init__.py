@@ -1,0 +1,1 @@
+"""Mathematics of the ocellar sensor and its stages (no I/O, no plotting)."""

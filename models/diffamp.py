@@ -1,0 +1,43 @@
+"""Difference and inverting amplifiers of the estimator, (3.5)-(3.7).
+
+All voltages are measured from the reference (mid-rail) node.
+"""
+
+from dataclasses import dataclass
+
+__all__ = ["DiffAmp", "InvAmp", "gains", "balance_error", "inverting_gain"]
+
+
+@dataclass(frozen=True)
+class DiffAmp:
+    """R1 from V1 to the inverting input, R2 feedback, R3 from V2 to the
+    non-inverting input, R4 from there to the reference (ohm)."""
+    r1: float
+    r2: float
+    r3: float
+    r4: float
+
+
+@dataclass(frozen=True)
+class InvAmp:
+    """Inverting amplifier of (3.7): R4 input resistor, R5 feedback (ohm)."""
+    r4: float
+    r5: float
+
+
+def gains(amp):
+    """(3.5): (gain from V2, gain from V1), Vout = a2 V2 + a1 V1."""
+    a2 = (amp.r2 + amp.r1) * amp.r4 / ((amp.r3 + amp.r4) * amp.r1)
+    a1 = -amp.r2 / amp.r1
+    return a2, a1
+
+
+def balance_error(amp):
+    """a2 + a1: zero when (3.6) R3/R4 = R1/R2 holds; the common-mode gain otherwise."""
+    a2, a1 = gains(amp)
+    return a2 + a1
+
+
+def inverting_gain(amp):
+    """(3.7): Vout / Vin = -R5 / R4."""
+    return -amp.r5 / amp.r4
