@@ -11,7 +11,8 @@ def read_raw(path):
     """Return {vector name: numpy array} of the first plot in a raw file.
 
     Names are lower-case as ngspice writes them (``frequency``, ``v(out)``).
-    Complex plots (AC) give complex arrays; the scale vector is made real.
+    Complex plots (AC) give complex arrays; the scale vector (frequency, time,
+    the swept source) is made real and is also stored under ``scale``.
     """
     data = path.read_bytes()
     marker = data.find(b"Binary:\n")
@@ -41,6 +42,8 @@ def read_raw(path):
     else:
         table = body.reshape(points, count)
     vectors = {name: np.array(table[:, k]) for k, name in enumerate(names)}
-    if is_complex and names:
-        vectors[names[0]] = vectors[names[0]].real
+    if names:
+        if is_complex:
+            vectors[names[0]] = vectors[names[0]].real
+        vectors["scale"] = vectors[names[0]]
     return vectors

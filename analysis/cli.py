@@ -1,0 +1,66 @@
+"""Command line: ``bioflight report`` (every check and the HTML report) and
+``bioflight check`` (the checks only). Errors are one line, without a traceback."""
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import BioflightError
+from .paths import VALUES_FILE
+
+__all__ = ["main"]
+
+
+def _report(args):
+    from .report import write_report
+    from .sensitivity import bandpass_error_vs
+    from .verification import run
+    from .versions import tool_versions
+
+    v = run(args.values, progress=not args.quiet)
+    sens = []
+    if not args.no_sensitivity:
+        if not args.quiet:
+            print("[+] sensitivity to the assumed op-amp figures ...", file=sys.stderr, flush=True)
+        sens = [("GBW", bandpass_error_vs("GBW", [0.1e6, 0.2e6, 0.4e6, 1e6, 3e6], args.values), 0.4e6),
+                ("AOL", bandpass_error_vs("AOL", [1e4, 1e5, 1e6, 1e7], args.values), 1e6)]
+    html_path, json_path = write_report(v, args.out, tool_versions(), sens)
+    return v, html_path, json_path
+
+
+def _check(args):
+    from .verification import run
+    return run(args.values, progress=not args.quiet), None, None
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="bioflight", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, helptext in (("report", "run every check and write build/report/index.html and checks.json"),
+                           ("check", "run every check and print the verdicts")):
+        p = sub.add_parser(name, help=helptext)
+        p.add_argument("--values", type=Path, default=VALUES_FILE,
+                       help="component values file (.param lines), default spice/stages/values.inc")
+        p.add_argument("--quiet", action="store_true", help="no progress lines")
+        if name == "report":
+            p.add_argument("--out", type=Path, default=Path("build/report"))
+            p.add_argument("--no-sensitivity", action="store_true", help="skip the parameter sweeps")
+    args = parser.parse_args(argv)
+    try:
+        v, html_path, json_path = (_report if args.command == "report" else _check)(args)
+    except BioflightError as exc:
+        print(f"bioflight: error: {exc}", file=sys.stderr)
+        return 2
+    failed = [c for c in v.checks if not c.passed]
+    for c in v.checks:
+        if not c.passed or args.command == "check":
+            mark = "pass" if c.passed else "FAIL"
+            print(f"{mark:4}  {c.name:40} measured {c.measured:.6g}  expected {c.expected:.6g}  ({c.ref})")
+    print(f"{len(v.checks) - len(failed)} passed, {len(failed)} failed")
+    if html_path:
+        print(f"report: {html_path}\nverdicts: {json_path}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
