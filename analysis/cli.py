@@ -33,6 +33,19 @@ def _check(args):
     return run(args.values, progress=not args.quiet), None, None
 
 
+def _simulate(args):
+    from .ngspice import Analysis, run_deck
+    try:
+        text = args.netlist.read_text()
+    except OSError as exc:
+        raise BioflightError(f"{args.netlist}: cannot read netlist ({exc.strerror})") from None
+    lines = [ln for ln in text.splitlines() if ln.strip().lower() != ".end"]
+    result, = run_deck("\n".join(lines), [Analysis(args.analysis, args.vectors)], name=args.netlist.stem)
+    for name in args.vectors:
+        print(name, " ".join(f"{x:.6g}" for x in result[name.lower()][:10]))
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="bioflight", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -45,7 +58,17 @@ def main(argv=None):
         if name == "report":
             p.add_argument("--out", type=Path, default=Path("build/report"))
             p.add_argument("--no-sensitivity", action="store_true", help="skip the parameter sweeps")
+    p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
+    p.add_argument("netlist", type=Path)
+    p.add_argument("--analysis", default="op", help="ngspice analysis command, default 'op'")
+    p.add_argument("vectors", nargs="+", help="vectors to print, e.g. v(out)")
     args = parser.parse_args(argv)
+    if args.command == "simulate":
+        try:
+            return _simulate(args)
+        except BioflightError as exc:
+            print(f"bioflight: error: {exc}", file=sys.stderr)
+            return 2
     try:
         v, html_path, json_path = (_report if args.command == "report" else _check)(args)
     except BioflightError as exc:

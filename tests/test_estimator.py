@@ -1,0 +1,57 @@
+"""Estimator matrices: pinv against the closed forms, the circuit against SPICE."""
+
+import numpy as np
+import pytest
+
+from bioflight.models import diffamp as da
+from bioflight.models import estimator as est
+
+from conftest import by_prefix
+
+
+def test_pinv_closed_forms():
+    np.testing.assert_allclose(est.unit_m4(), [[0, 0, -1, 1], [1, -1, 0, 0]], atol=1e-12)
+    # (2.9): M = m [[2,0,0],[0,-1,1]] in rows [q, p]; ours is [p, q]
+    np.testing.assert_allclose(est.unit_m3()[[1, 0]], [[2, 0, 0], [0, -1, 1]], atol=1e-12)
+    # (2.21) -> (2.23): pinv of the dissertation's identified C, rows [p, q]
+    m = est.pseudo_inverse(np.array([[0, 8.34], [-8.33, 0], [8.33, 0]]))
+    np.testing.assert_allclose(m, [[0, -0.060, 0.060], [0.120, 0, 0]], atol=5e-4)
+
+
+def test_rank_deficient_refused():
+    with pytest.raises(ValueError, match="rank 1 < 2"):
+        est.pseudo_inverse(np.array([[1.0, 0.0], [-1.0, 0.0], [2.0, 0.0]]), "all ocelli on the roll axis")
+
+
+def test_diffamp_equations_by_hand():
+    a2, a1 = da.gains(da.DiffAmp(1e3, 2e3, 1e3, 2e3))
+    assert (a2, a1) == pytest.approx((2.0, -2.0))
+    assert da.balance_error(da.DiffAmp(1e3, 1e3, 1e3, 1.01e3)) == pytest.approx(2 * 1.01 / 2.01 - 1)
+    assert da.inverting_gain(da.InvAmp(1e3, 2e3)) == -2.0
+
+
+def test_circuit_matrix_signs():
+    unit = da.DiffAmp(1e3, 1e3, 1e3, 1e3)
+    e = est.circuit_matrix4(unit, unit)
+    # band-pass outputs are minus the filtered luminance, so E = -(2k M4)
+    np.testing.assert_allclose(e, -est.unit_m4(), atol=1e-12)
+
+
+@pytest.mark.parametrize("prefix", ["diffamp.", "estimator4.", "estimator3."])
+def test_spice_checks(verification, prefix):
+    for c in by_prefix(verification, prefix):
+        assert c.passed, f"{c.name}: measured {c.measured:.6g}, expected {c.expected:.6g}"
+
+
+def test_diffamp_gain_within_0_1_percent(verification):
+    for c in by_prefix(verification, "diffamp.gain"):
+        assert abs(c.measured - c.expected) <= 1e-3 * abs(c.expected)
+
+
+def test_end_to_end_phase_is_differentiator(verification):
+    """At 10 rad/s the chain differentiates: irradiance -> p_hat leads by about 90 deg
+    minus the pole lags (the right photodiode enters p_hat with a + sign after two inversions)."""
+    t = verification.data["estimator4"]["ac"]["T"]
+    phase = np.degrees(np.angle(t[0, 2]))
+    lag = np.degrees(np.arctan(10 / 106.38) + np.arctan(10 / 909.09))
+    assert phase == pytest.approx(-90 - lag, abs=0.5)

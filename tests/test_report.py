@@ -1,0 +1,18 @@
+"""The report command writes index.html and checks.json with the agreed fields."""
+
+import json
+
+from bioflight.analysis.cli import main
+
+
+def test_report_files(tmp_path):
+    out = tmp_path / "report"
+    assert main(["report", "--out", str(out), "--quiet", "--no-sensitivity"]) == 0
+    record = json.loads((out / "checks.json").read_text())
+    assert record["passed"] is True and record["checks"]
+    for check in record["checks"]:
+        assert {"name", "ref", "measured", "expected", "tolerance", "unit", "passed"} <= set(check)
+        assert check["ref"]
+    html = (out / "index.html").read_text()
+    assert "ngspice-" in html and "KiCad" in html and "data:image/png;base64," in html
+    assert "Amax" in html and "(2.23)" in html
