@@ -1,0 +1,39 @@
+"""Mains flicker (beyond the dissertation): a 100 Hz or 120 Hz irradiance ripple of
+depth d on all four photodiodes, in phase or with one channel shifted (lamps on
+another phase), and how much of it reaches p_hat, q_hat and the common mode.
+
+The circuit is linear at these levels, so one AC solve per case gives the ripple
+amplitude exactly; the report converts it into the rate it would be mistaken for.
+"""
+
+import numpy as np
+
+from .chain import LIGHT_NODES
+from .conditions import DEFAULT
+from .ngspice import Analysis, run_deck
+
+__all__ = ["CASES", "measure"]
+
+CASES = (("in phase", {}), ("right channel +120 deg", {"right": 120.0}),
+         ("fwd channel +120 deg", {"fwd": 120.0}))
+
+
+def measure(chain, freqs_hz=(100.0, 120.0), conditions=DEFAULT, cases=CASES):
+    """Ripple amplitudes (V) at p_hat, q_hat and cm: {(case, f): {output: amplitude}}."""
+    lights = [LIGHT_NODES[c] for c in chain.channels]
+    amp = conditions.ripple_depth * conditions.e0
+    lines = chain.supply_lines() + [f"VL{k} {n} 0 DC {conditions.e0:g} AC {amp:g}" for k, n in enumerate(lights)]
+    deck = f"* {chain.name}: flicker\n" + chain.text + "\n".join(lines)
+    outs = [o for o in ("p_hat", "q_hat", "cm") if o in chain.nodes]
+    vectors = [f"v({chain.node(o)})" for o in outs]
+    analyses, keys = [], []
+    for label, shifts in cases:
+        prelude = [f"alter VL{k} acphase={shifts.get(ch, 0.0):g}" for k, ch in enumerate(chain.channels)]
+        for f in freqs_hz:
+            analyses.append(Analysis(f"ac lin 1 {f:g} {f:g}", vectors, prelude=prelude))
+            keys.append((label, f))
+    runs = run_deck(deck, analyses, name="flicker")
+    result = {}
+    for key, run in zip(keys, runs):
+        result[key] = {o: float(np.abs(run[v.lower().replace('"', '')][0])) for o, v in zip(outs, vectors)}
+    return {"amplitudes": result, "ripple_uw": amp, "outputs": outs}
