@@ -83,6 +83,9 @@ def plot_gains_by_position(result, states=None) -> Figure:
 
 def _heatmap(ax, values, rows, cols, title, log=False, fmt="{:.2g}", bold=None):
     v = np.asarray(values, dtype=float)
+    if not log:  # hide pseudo-inverse round-off (|v| ~ 1e-16 next to O(1) entries)
+        finite = np.abs(v[np.isfinite(v)])
+        v = np.where(np.abs(v) < 1e-12 * (finite.max() if finite.size else 0.0), 0.0, v)
     if log:
         shown = np.log10(np.clip(np.where(np.isfinite(v), v, 1e6), 1e-4, 1e6))
         im = ax.imshow(shown, cmap="viridis", vmin=-4, vmax=6, aspect="auto")
