@@ -25,7 +25,8 @@ def measure(chain, freqs_hz=(100.0, 120.0), conditions=DEFAULT, cases=CASES):
     lines = chain.supply_lines() + [f"VL{k} {n} 0 DC {conditions.e0:g} AC {amp:g}" for k, n in enumerate(lights)]
     deck = f"* {chain.name}: flicker\n" + chain.text + "\n".join(lines)
     outs = [o for o in ("p_hat", "q_hat", "cm") if o in chain.nodes]
-    vectors = [f"v({chain.node(o)})" for o in outs]
+    vref = chain.node("vref")
+    vectors = [f"v({chain.node(o)},{vref})" for o in outs]
     analyses, keys = [], []
     for label, shifts in cases:
         prelude = [f"alter VL{k} acphase={shifts.get(ch, 0.0):g}" for k, ch in enumerate(chain.channels)]
@@ -36,4 +37,5 @@ def measure(chain, freqs_hz=(100.0, 120.0), conditions=DEFAULT, cases=CASES):
     result = {}
     for key, run in zip(keys, runs):
         result[key] = {o: float(np.abs(run[v.lower().replace('"', '')][0])) for o, v in zip(outs, vectors)}
+    # outputs are read about vref (the reference ripples a little with the load currents)
     return {"amplitudes": result, "ripple_uw": amp, "outputs": outs}

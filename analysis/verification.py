@@ -8,7 +8,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from . import bandpass_checks, device_isl28208, device_tsl14s, estimator_checks
+from . import bandpass_checks, beyond_checks, device_isl28208, device_tsl14s, estimator_checks
 from .chain import stage_chain3, stage_chain4
 from .paths import VALUES_FILE
 from .values import read_values
@@ -62,14 +62,30 @@ def _estimator3(v, ctx):
     v.data["estimator3"] = data
 
 
+def _beyond(v, ctx):
+    chain = stage_chain4(ctx["values_file"])
+    e2e = v.data["estimator4"]["ac"]
+    for name, (cs, data) in (("noise", beyond_checks.noise_checks(chain, e2e)),
+                             ("flicker", beyond_checks.flicker_checks(chain)),
+                             ("tolerance", beyond_checks.tolerance_checks(chain, ctx["mc_runs"],
+                                                                          progress=ctx["progress"]))):
+        v.checks += cs
+        v.data[name] = data
+
+
 STEPS = [("device models", _devices), ("band-pass stage", _bandpass), ("difference amplifier", _diffamp),
-         ("4-photodiode chain", _estimator4), ("3-photodiode chain", _estimator3)]
+         ("4-photodiode chain", _estimator4), ("3-photodiode chain", _estimator3),
+         ("noise, flicker, tolerances", _beyond)]
 
 
-def run(values_file=VALUES_FILE, progress=True, extra_steps=()):
-    """Run every step; ``extra_steps`` are (label, function(verification, context)) pairs."""
+def run(values_file=VALUES_FILE, progress=True, extra_steps=(), mc_runs=1000):
+    """Run every step; ``extra_steps`` are (label, function(verification, context)) pairs.
+
+    ``mc_runs`` sets the size of the tolerance Monte Carlo (1000 for the report).
+    """
     v = Verification()
-    ctx = {"values_file": values_file, "values": read_values(values_file)}
+    ctx = {"values_file": values_file, "values": read_values(values_file), "mc_runs": mc_runs,
+           "progress": progress}
     steps = list(STEPS) + list(extra_steps)
     for k, (label, step) in enumerate(steps, start=1):
         if progress:

@@ -5,7 +5,7 @@ All voltages are measured from the reference (mid-rail) node.
 
 from dataclasses import dataclass
 
-__all__ = ["DiffAmp", "InvAmp", "gains", "balance_error", "inverting_gain"]
+__all__ = ["DiffAmp", "InvAmp", "gains", "balance_error", "inverting_gain", "common_mode_gain"]
 
 
 @dataclass(frozen=True)
@@ -41,3 +41,19 @@ def balance_error(amp):
 def inverting_gain(amp):
     """(3.7): Vout / Vin = -R5 / R4."""
     return -amp.r5 / amp.r4
+
+
+def common_mode_gain(amp, a, rout=0.0, cmrr=0.0):
+    """Output per volt of common-mode input (both inputs together, about the reference).
+
+    Beyond (3.5): a real op-amp of open-loop gain ``a`` (complex, at the frequency of
+    interest), open-loop output resistance ``rout`` and input-referred common-mode
+    error ``cmrr`` (volts per volt of its own input common mode) gives a residue even
+    when (3.6) holds. With v+ = R4/(R3+R4), v- = (R2 + out R1)/(R1+R2) and the
+    output current (out - v-)/R2 through rout, solving out = a (v+ + e - v-) - rout i:
+
+        out [1 + a R1/(R1+R2) + rout/(R1+R2)] = a (v+ + cmrr v+ - R2/(R1+R2)) + rout/(R1+R2)
+    """
+    vp = amp.r4 / (amp.r3 + amp.r4)
+    total = amp.r1 + amp.r2
+    return (a * (vp * (1 + cmrr) - amp.r2 / total) + rout / total) / (1 + a * amp.r1 / total + rout / total)
