@@ -22,11 +22,15 @@ class Conditions:
         (fluorescent tubes on magnetic ballasts: tens of percent; LED drivers: a few).
     rate_band : (low, high) rad/s over which noise is integrated: the sine tests of
         fig. 3.11/3.12 span 0.6 to 125 rad/s.
+    e_full : irradiance for a normalised scene luminance I = 1 (whole field at the
+        brightest sky): the scene model's I maps to E = e_full * I, so a horizontal
+        photodiode seeing half sky, half ground sits near e0.
     """
     e0: float = 60.0
     k_e: float = 40.0
     ripple_depth: float = 0.05
     rate_band: tuple = (0.6, 125.0)
+    e_full: float = 150.0
 
 
 DEFAULT = Conditions()
