@@ -17,15 +17,36 @@ def _report(args):
     from .verification import run
     from .versions import tool_versions
 
-    v = run(args.values, progress=not args.quiet)
+    extra, sections = [], []
+    if not args.no_identification:
+        extra.append(("Monte Carlo identification (ch. 2.1.2)", _identification))
+    v = run(args.values, progress=not args.quiet, extra_steps=extra)
+    if "identification" in v.data:
+        from .report import checks_table, figure_html
+        from .report_sections import egomotion_section
+        results, checks = v.data["identification"]
+        sections.append(egomotion_section(results, checks, figure_html, checks_table))
     sens = []
     if not args.no_sensitivity:
         if not args.quiet:
             print("[+] sensitivity to the assumed op-amp figures ...", file=sys.stderr, flush=True)
         sens = [("GBW", bandpass_error_vs("GBW", [0.1e6, 0.2e6, 0.4e6, 1e6, 3e6], args.values), 0.4e6),
                 ("AOL", bandpass_error_vs("AOL", [1e4, 1e5, 1e6, 1e7], args.values), 1e6)]
-    html_path, json_path = write_report(v, args.out, tool_versions(), sens)
+    html_path, json_path = write_report(v, args.out, tool_versions(), sens, sections)
     return v, html_path, json_path
+
+
+def _identification(v, ctx):
+    import os
+
+    from bioflight.models.identification import IdentificationSettings, run_identification
+
+    from .report_sections import egomotion_checks
+    settings = IdentificationSettings(n_workers=max(1, min(2, os.cpu_count() or 1)))
+    results = run_identification(settings=settings, progress=ctx["progress"])
+    checks = egomotion_checks(results)
+    v.checks += checks
+    v.data["identification"] = (results, checks)
 
 
 def _check(args):
@@ -58,6 +79,8 @@ def main(argv=None):
         if name == "report":
             p.add_argument("--out", type=Path, default=Path("build/report"))
             p.add_argument("--no-sensitivity", action="store_true", help="skip the parameter sweeps")
+            p.add_argument("--no-identification", action="store_true",
+                           help="skip the Monte Carlo identification of ch. 2.1.2 (about a minute)")
     p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
     p.add_argument("netlist", type=Path)
     p.add_argument("--analysis", default="op", help="ngspice analysis command, default 'op'")

@@ -79,3 +79,37 @@ def sensitivity_plot(rows, xlabel, ylabel, title, mark=None):
     ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def noise_plot(data, top=5):
+    """Output noise density of p_hat with the largest contributors, and the rate band."""
+    fig, ax = plt.subplots(figsize=(7.0, 3.4))
+    w = 2 * np.pi * data["f"]
+    ax.loglog(w, data["density"], color="k", lw=1.8, label="total")
+    raw = data["raw"]
+    from .noise import group_of
+    ranked = sorted(((k, v) for k, v in raw.items() if k.startswith("onoise_") and k != "onoise_spectrum"
+                     and not k.endswith(("_1overf", "_thermal"))), key=lambda kv: -np.max(kv[1]))
+    for key, vec in ranked[:top]:
+        ax.loglog(w, vec, lw=0.9, label=group_of(key[len("onoise_"):]))
+    lo, hi = (2 * np.pi * f for f in data["band_hz"])
+    ax.axvspan(lo, hi, color="C2", alpha=0.08, label="rate band")
+    ax.set_xlabel("angular frequency (rad/s)")
+    ax.set_ylabel("p_hat noise (V/rtHz)")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    return fig
+
+
+def tolerance_histograms(result, nominal):
+    """Distributions of wL, wH, wo and of the common-mode leak into p_hat."""
+    fig, axes = plt.subplots(1, 4, figsize=(10, 2.6))
+    for ax, key, unit in zip(axes, ("wL", "wH", "wo", "cm_into_p"), ("rad/s", "rad/s", "rad/s", "")):
+        ax.hist(result[key], bins=40, color="C0", alpha=0.8)
+        if key in nominal:
+            ax.axvline(nominal[key], color="C3", ls=":", label="nominal")
+        ax.set_title(f"{key} {unit}", fontsize=8)
+        ax.grid(False)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig

@@ -15,6 +15,7 @@ from bioflight.models import estimator as est
 from . import plots
 from .bandpass_checks import POINTS_PER_DECADE, W_START, W_STOP
 from .estimator_checks import M23_DISSERTATION
+from .report_sections import beyond_section
 
 __all__ = ["write_report", "figure_html", "checks_table"]
 
@@ -29,7 +30,8 @@ def figure_html(fig, alt):
     """A matplotlib figure as an embedded PNG (the report opens from disk)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})
-    plots.plt.close(fig)
+    if plots.plt.fignum_exists(getattr(fig, "number", -1)):
+        plots.plt.close(fig)
     data = base64.b64encode(buf.getvalue()).decode()
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
 
@@ -200,6 +202,7 @@ analysis.</p>
 photodiode only: the same check as section 2, on the chain netlist.</p>
 {checks_table(_of(v.checks, 'chain4_bandpass.'))}
 {_sensitivity_section(sensitivity)}
+{beyond_section(v, figure_html, checks_table) if "noise" in v.data else ""}
 {''.join(extra_sections)}
 <h2>Timing</h2><table>{''.join(f'<tr><td class=l>{html.escape(k)}</td><td>{t:.2f} s</td></tr>' for k, t in v.timings.items())}</table>
 </body></html>"""

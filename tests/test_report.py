@@ -7,7 +7,7 @@ from bioflight.analysis.cli import main
 
 def test_report_files(tmp_path):
     out = tmp_path / "report"
-    assert main(["report", "--out", str(out), "--quiet", "--no-sensitivity"]) == 0
+    assert main(["report", "--out", str(out), "--quiet", "--no-sensitivity", "--no-identification"]) == 0
     record = json.loads((out / "checks.json").read_text())
     assert record["passed"] is True and record["checks"]
     for check in record["checks"]:
