@@ -18,7 +18,7 @@ from .device_isl28208 import params as opamp_params
 from .fitting import fit_bandpass
 from .ngspice import Analysis, run_deck
 
-__all__ = ["W_START", "W_STOP", "POINTS_PER_DECADE", "BandPassMeasurement", "measure_stage",
+__all__ = ["W_START", "W_STOP", "POINTS_PER_DECADE", "BandPassMeasurement", "ac_command", "stage_deck", "measure_stage",
            "measure_in_chain", "predicted_loop_error", "checks"]
 
 W_START, W_STOP, POINTS_PER_DECADE = 0.1, 1e4, 40
@@ -35,19 +35,24 @@ class BandPassMeasurement:
     extra: dict = field(default_factory=dict)
 
 
-def _ac_command():
+def ac_command():
     return (f"ac dec {POINTS_PER_DECADE} {W_START / (2 * np.pi):.10g} {W_STOP / (2 * np.pi) * 1.0001:.10g}")
 
 
-def measure_stage(values, values_file, isl_lib=ISL_LIB):
+def stage_deck(values_file, isl_lib=ISL_LIB):
     """Single band-pass channel: ideal 1 V (DC) + 1 V AC source into BANDPASS."""
-    deck = header("band-pass channel", isl_lib, STAGES_LIB, values_file) + "\n".join([
+    return header("band-pass channel", isl_lib, STAGES_LIB, values_file) + "\n".join([
         "VCC vcc 0 DC {VSUP}",
         "XREF vcc 0 vref VREF RREF1={RREF1} RREF2={RREF2} CREF={CREF}",
         "VIN in 0 DC 1 AC 1",
         "XBP in out vref vcc 0 BANDPASS RS={RS} CS={CS} RF={RF} CF={CF}",
     ])
-    ac, = run_deck(deck, [Analysis(_ac_command(), ["v(out)", "v(in)"])], name="bandpass")
+
+
+def measure_stage(values, values_file, isl_lib=ISL_LIB):
+    """Simulate :func:`stage_deck` and return the response v(out)/v(in)."""
+    deck = stage_deck(values_file, isl_lib)
+    ac, = run_deck(deck, [Analysis(ac_command(), ["v(out)", "v(in)"])], name="bandpass")
     w = 2 * np.pi * ac["frequency"]
     return BandPassMeasurement(w, ac["v(out)"] / ac["v(in)"], bp.BandPass.from_values(values),
                                "spice/stages/stages.lib BANDPASS")
@@ -60,7 +65,7 @@ def measure_in_chain(chain, channel="fwd"):
         f"VL_{n} {n} 0 DC 50" + (" AC 1" if n == LIGHT_NODES[channel] else "") for n in lights]
     deck = f"* {chain.name}: band-pass {channel}\n" + chain.text + "\n".join(lines)
     pd, out = chain.node(f"pd_{channel}"), chain.node(f"bp_{channel}")
-    ac, = run_deck(deck, [Analysis(_ac_command(), [f"v({out})", f"v({pd})"])], name="bandpass_chain")
+    ac, = run_deck(deck, [Analysis(ac_command(), [f"v({out})", f"v({pd})"])], name="bandpass_chain")
     keys = [k for k in ac if k not in ("frequency", "scale")]
     h = ac[keys[0]] / ac[keys[1]]
     return BandPassMeasurement(2 * np.pi * ac["frequency"], h, bp.BandPass.from_values(chain.values),
