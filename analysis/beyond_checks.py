@@ -13,13 +13,9 @@ from .conditions import DEFAULT
 from .device_isl28208 import params as opamp_params
 from .estimator_checks import photoreceptor, roll_amp
 
-__all__ = ["TOLERANCES_STAGE", "noise_checks", "flicker_checks", "tolerance_checks"]
+__all__ = ["noise_checks", "flicker_checks", "tolerance_checks"]
 
 Q_E = 1.602176634e-19
-# Tolerances of the stage netlists' parts, as the board's BOM specifies them
-# (hardware/ocellar_pcb: 1 % thick-film resistors, 5 % C0G capacitors, 0.1 % thin-film
-# resistors in the difference amplifiers).
-TOLERANCES_STAGE = {"R": 0.01, "C": 0.05, "Rmatched": 0.001}
 
 
 def noise_checks(chain, e2e, conditions=DEFAULT):
@@ -29,7 +25,7 @@ def noise_checks(chain, e2e, conditions=DEFAULT):
     sensor = photoreceptor()
     i_ph = sensor.re / sensor.rf * conditions.e0
     f10 = e2e["omega"] / (2 * np.pi)
-    key = "onoise_r.xpdr.x1.rsn"
+    key = f"onoise_r.{chain.sensors['right']}.x1.rsn"
     shot = float(np.exp(np.interp(np.log(f10), np.log(result["f"]), np.log(result["raw"][key]))))
     k_right = chain.channels.index("right")
     expected = np.sqrt(2 * Q_E * i_ph) * sensor.rf * abs(e2e["T"][0, k_right]) / sensor.re
@@ -43,7 +39,8 @@ def noise_checks(chain, e2e, conditions=DEFAULT):
                        stage=stage, note=f"|T C4 k/(j w)| at {e2e['omega']:g} rad/s vs 2 RE k (R2/R1)/wo; "
                        f"k = {conditions.k_e:g} uW/cm^2 per rad"),
     ]
-    data = dict(result, scale=scale, analytic_scale=analytic_scale, equivalent_rate=result["rms"] / scale)
+    data = dict(result, scale=scale, analytic_scale=analytic_scale, equivalent_rate=result["rms"] / scale,
+                labels=chain.labels)
     return checks, data
 
 
@@ -73,12 +70,12 @@ def flicker_checks(chain, conditions=DEFAULT):
     return checks, result
 
 
-def tolerance_checks(chain, runs=1000, seed=20150101, tolerances=TOLERANCES_STAGE, progress=False):
+def tolerance_checks(chain, runs=1000, seed=20150101, progress=False):
     """Monte Carlo over component tolerances; the median and spread of wo against the
     nominal value and first-order propagation (sigma = tol/3 per part)."""
-    result = tolerance.run(chain, tolerances, runs, seed, progress=progress)
+    result = tolerance.run(chain, runs, seed, progress=progress)
     nominal = bp.characteristic_frequencies(bp.BandPass.from_values(chain.values))
-    sigma_rel = np.hypot(tolerances["R"], tolerances["C"]) / 3       # wo = 1/(Rf Cs)
+    sigma_rel = np.hypot(chain.values["TOL_RF"], chain.values["TOL_CS"]) / 3       # wo = 1/(Rf Cs)
     wo = result["wo"]
     stage = "tolerances (beyond the dissertation)"
     se_median = 1.2533 * sigma_rel / np.sqrt(runs)
@@ -87,6 +84,6 @@ def tolerance_checks(chain, runs=1000, seed=20150101, tolerances=TOLERANCES_STAG
                        "rad/s", stage=stage, note=f"{runs} runs; tolerance = 4 standard errors of the median"),
         relative_check("tolerance.wo_spread", "(3.4), first-order propagation", np.std(wo) / nominal["wo"],
                        sigma_rel, 4 / np.sqrt(2 * runs), "", stage=stage,
-                       note="relative std of wo vs sqrt(tol_R^2 + tol_C^2)/3"),
+                       note="relative std of wo vs sqrt(tol_RF^2 + tol_CS^2)/3"),
     ]
     return checks, result

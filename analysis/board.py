@@ -32,8 +32,8 @@ from .paths import BUILD_DIR, ROOT
 from .spice_numbers import parse_spice_number
 
 __all__ = ["PROJECT_DIR", "DEFAULT_SCHEMATIC", "DEFAULT_PCB", "VALUE_ROLES", "SchematicPart",
-           "read_parts", "schematic_values", "board_chain4", "board_parts", "netlist_elements",
-           "outputs", "board_geometry", "board_summary"]
+           "read_parts", "schematic_values", "schematic_tolerances", "write_values_file", "board_chain4",
+           "board_parts", "netlist_elements", "outputs", "board_geometry", "board_summary"]
 
 PROJECT_DIR = ROOT / "hardware" / "ocellar_pcb"
 DEFAULT_SCHEMATIC = PROJECT_DIR / "ocellar.kicad_sch"
@@ -116,6 +116,76 @@ def schematic_values(parts, schematic=DEFAULT_SCHEMATIC):
     return values
 
 
+_TOLERANCE = re.compile(r"(\d+(?:\.\d+)?)\s*%")
+
+
+def schematic_tolerances(parts, schematic=DEFAULT_SCHEMATIC):
+    """{role: tolerance as a fraction} from each valued part's Spec field (its BOM line).
+
+    The Spec text must state the tolerance as ``N %`` (``0603 thick film 1 % 100 ppm/K``);
+    parts sharing a role must agree.
+    """
+    found = {}
+    for part in parts:
+        if part.role not in VALUE_ROLES:
+            continue
+        match = _TOLERANCE.search(part.fields.get("Spec", ""))
+        if not match:
+            raise ValueFormatError(f"{part.sheet_file}: {part.ref} (Role {part.role}) has no tolerance in its "
+                                   f"Spec field {part.fields.get('Spec', '')!r} (expected e.g. '1 %')")
+        found.setdefault(part.role, set()).add(float(match.group(1)) / 100)
+    for role, tols in found.items():
+        if len(tols) > 1:
+            raise ValueFormatError(f"{schematic}: parts with Role {role} state different tolerances {sorted(tols)}")
+    return {role: tols.pop() for role, tols in found.items()}
+
+
+def write_values_file(path=BUILD_DIR / "values.inc", schematic=DEFAULT_SCHEMATIC, workdir=None):
+    """Write the schematic's values (and their BOM tolerances as TOL_<ROLE>) as ``.param``
+    lines for the stage netlists of spice/stages; returns the path.
+
+    The schematic stays the one place a value is written: this file is generated
+    into build/ on every run and never edited.
+    """
+    schematic = Path(schematic).resolve()
+    parts = read_parts(schematic, workdir)
+    values = schematic_values(parts, schematic)
+    tolerances = schematic_tolerances(parts, schematic)
+    try:
+        shown = schematic.relative_to(ROOT)
+    except ValueError:
+        shown = schematic
+    lines = [f"* Component values generated from {shown} -- do not edit; change the schematic.",
+             "* Values by the parts' Role field; TOL_<ROLE> is the tolerance stated in the BOM (Spec)."]
+    lines += [f".param {key}={value:.9g}" for key, value in values.items()]
+    lines += [f".param TOL_{key}={tol:.6g}" for key, tol in sorted(tolerances.items())]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def board_elements(parts):
+    """(ngspice alter target, role) of every valued R and C on the board, for the
+    tolerance Monte Carlo on the exported netlist (KiCad's netlist is flat)."""
+    out = []
+    for part in sorted(parts, key=lambda p: _ref_key(p.ref)):
+        if part.role in VALUE_ROLES and part.ref[0] in "RC":
+            quantity = "resistance" if part.ref[0] == "R" else "capacitance"
+            out.append((f"@{part.ref.lower()}[{quantity}]", part.role))
+    return out
+
+
+def board_labels(parts):
+    """{ngspice device prefix: readable name} for noise contributions of the board."""
+    labels = {}
+    for part in parts:
+        name = f"{part.ref} ({part.role or part.value})"
+        prefix = part.ref.lower() if part.ref[0] in "RC" else "x" + part.ref.lower()
+        labels[prefix] = name
+    return labels
+
+
 def _ref_key(entry):
     ref = entry[0] if isinstance(entry, tuple) else entry
     letters = ref.rstrip("0123456789")
@@ -146,6 +216,7 @@ def board_chain4(schematic=DEFAULT_SCHEMATIC, workdir=None):
         work = Path(workdir) if workdir else Path(tmp)
         parts = read_parts(schematic, work)
         values = schematic_values(parts, schematic)
+        values.update({f"TOL_{k}": v for k, v in schematic_tolerances(parts, schematic).items()})
         netlist = export_spice_netlist(schematic, work / "ocellar.cir").read_text()
     lines = [ln for ln in netlist.splitlines() if ln.strip() and not _ANALYSIS.match(ln)]
     broken = [ln.split()[0] for ln in lines if re.match(r"^\S+\s+__\S+\s*$", ln)]
@@ -161,7 +232,8 @@ def board_chain4(schematic=DEFAULT_SCHEMATIC, workdir=None):
     except ValueError:
         source = str(schematic)
     return Chain("KiCad schematic, 4 photodiodes", "\n".join(lines) + "\n", values, CHANNELS, nodes,
-                 True, source)
+                 True, source, board_elements(parts), board_labels(parts),
+                 {p.role[3:].lower(): "x" + p.ref.lower() for p in parts if p.role.startswith("PD_")})
 
 
 # --------------------------------------------------------------------------- the board file

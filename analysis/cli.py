@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 
 from .errors import BioflightError
-from .paths import VALUES_FILE
 
 __all__ = ["main"]
 
@@ -20,7 +19,7 @@ def _report(args):
     extra, sections = [], []
     if not args.no_identification:
         extra.append(("Monte Carlo identification (ch. 2.1.2)", _identification))
-    v = run(args.values, progress=not args.quiet, extra_steps=extra)
+    v = run(args.values, progress=not args.quiet, extra_steps=extra, mc_runs=args.mc_runs)
     if "identification" in v.data:
         from .report import checks_table, figure_html
         from .report_sections import egomotion_section
@@ -30,10 +29,41 @@ def _report(args):
     if not args.no_sensitivity:
         if not args.quiet:
             print("[+] sensitivity to the assumed op-amp figures ...", file=sys.stderr, flush=True)
-        sens = [("GBW", bandpass_error_vs("GBW", [0.1e6, 0.2e6, 0.4e6, 1e6, 3e6], args.values), 0.4e6),
-                ("AOL", bandpass_error_vs("AOL", [1e4, 1e5, 1e6, 1e7], args.values), 1e6)]
+        vf = v.data["values_file"]
+        sens = [("GBW", bandpass_error_vs("GBW", [0.1e6, 0.2e6, 0.4e6, 1e6, 3e6], vf), 0.4e6),
+                ("AOL", bandpass_error_vs("AOL", [1e4, 1e5, 1e6, 1e7], vf), 1e6)]
+    if "board" in v.data:
+        sections.insert(0, _board_section(v, args))
     html_path, json_path = write_report(v, args.out, tool_versions(), sens, sections)
     return v, html_path, json_path
+
+
+def _board_section(v, args):
+    import shutil
+
+    from . import board
+    from .report import checks_table
+    from .report_sections import board_section
+    if not args.quiet:
+        print("[+] board outputs (Gerbers, BOM, schematic PDF, renders) ...", file=sys.stderr, flush=True)
+    files = board.outputs(render=not args.no_render)
+    summary = board.board_summary(run_checks=False)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    pictures = []
+    for key, name, alt in (("render_iso_png", "board-render.png", "3D render (kicad-cli pcb render)"),
+                           ("board_svg", "board-top.svg", "top copper, silkscreen and outline"),
+                           ("board_svg_bottom", "board-bottom.svg", "bottom side (mirrored)")):
+        if key in files and Path(files[key]).exists():
+            shutil.copy(files[key], out / name)
+            pictures.append((name, alt))
+    # one picture per sheet file: the band-pass sheet is drawn once, used four times
+    sheets = [s for s in sorted(Path(files["schematic_svg"]).glob("*.svg"))
+              if "bandpass_" not in s.stem or s.stem.endswith("bandpass_fwd")]
+    for k, sheet in enumerate(sheets):
+        shutil.copy(sheet, out / f"schematic-{k}.svg")
+        pictures.append((f"schematic-{k}.svg", f"schematic sheet {sheet.stem}"))
+    return board_section(v, summary, pictures, checks_table)
 
 
 def _identification(v, ctx):
@@ -51,7 +81,7 @@ def _identification(v, ctx):
 
 def _check(args):
     from .verification import run
-    return run(args.values, progress=not args.quiet), None, None
+    return run(args.values, progress=not args.quiet, mc_runs=args.mc_runs), None, None
 
 
 def _simulate(args):
@@ -73,21 +103,31 @@ def main(argv=None):
     for name, helptext in (("report", "run every check and write build/report/index.html and checks.json"),
                            ("check", "run every check and print the verdicts")):
         p = sub.add_parser(name, help=helptext)
-        p.add_argument("--values", type=Path, default=VALUES_FILE,
-                       help="component values file (.param lines), default spice/stages/values.inc")
+        p.add_argument("--values", type=Path, default=None,
+                       help="component values (.param lines) for the stage netlists; default: generated "
+                       "from the KiCad schematic into build/values.inc")
         p.add_argument("--quiet", action="store_true", help="no progress lines")
+        p.add_argument("--mc-runs", type=int, default=1000, help="runs of the tolerance Monte Carlo (1000)")
         if name == "report":
             p.add_argument("--out", type=Path, default=Path("build/report"))
             p.add_argument("--no-sensitivity", action="store_true", help="skip the parameter sweeps")
+            p.add_argument("--no-render", action="store_true", help="skip the 3D renders of the board")
             p.add_argument("--no-identification", action="store_true",
                            help="skip the Monte Carlo identification of ch. 2.1.2 (about a minute)")
+    p = sub.add_parser("values", help="write the schematic's component values as .param lines")
+    p.add_argument("--out", type=Path, default=None, help="default build/values.inc")
     p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
     p.add_argument("netlist", type=Path)
     p.add_argument("--analysis", default="op", help="ngspice analysis command, default 'op'")
     p.add_argument("vectors", nargs="+", help="vectors to print, e.g. v(out)")
     args = parser.parse_args(argv)
-    if args.command == "simulate":
+    if args.command in ("simulate", "values"):
         try:
+            if args.command == "values":
+                from .board import write_values_file
+                from .paths import VALUES_FILE
+                print(write_values_file(args.out or VALUES_FILE))
+                return 0
             return _simulate(args)
         except BioflightError as exc:
             print(f"bioflight: error: {exc}", file=sys.stderr)

@@ -136,7 +136,7 @@ def _zeros_check(name, ref, measured, expected, stage):
                        note="entries that M says are zero")
 
 
-def matrix_checks(chain, dc=None, ac=None):
+def matrix_checks(chain, dc=None, ac=None, prefix=None):
     """Estimation and end-to-end matrices of a chain against M4 (or the 3-diode M).
 
     Returns (checks, data). ``dc`` is the DC superposition on the estimator alone
@@ -155,7 +155,7 @@ def matrix_checks(chain, dc=None, ac=None):
         sigma = -roll_amp(values).r2 / roll_amp(values).r1
         ref = "(2.23) with rows permuted to [p, q]"
     stage = f"estimator ({chain.source})"
-    tag = "estimator4" if four else "estimator3"
+    tag = prefix or ("estimator4" if four else "estimator3")
     out, data = [], {"circuit": circuit, "unit": unit, "sigma": sigma, "chain": chain.name}
     if dc is not None:
         out.append(_matrix_check(f"{tag}.dc_matrix_vs_circuit", "(3.5)", dc["E"], circuit, stage,

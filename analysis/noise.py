@@ -15,23 +15,33 @@ __all__ = ["measure", "integrate", "group_of"]
 F_START, F_STOP = 0.01, 2e3     # Hz
 
 
-def group_of(device):
-    """A readable name for a noise generator such as ``r.xbpf.xu.rvn``."""
+_KIND = {"rvn": "op-amp voltage noise", "rinp": "op-amp current noise (+)",
+         "rinn": "op-amp current noise (-)", "rsn": "photocurrent shot noise"}
+
+
+def group_of(device, labels):
+    """A readable name for a noise generator such as ``r.xbpf.xu.rvn`` or ``r.xu5.x1.rf``.
+
+    ``labels`` maps device-path prefixes (``xbpf``, ``xest.xroll``, ``xu5``, ``r2``) to
+    names (Chain.labels); the longest matching prefix wins.
+    """
     parts = device.split(".")
-    where = {"xbpf": "band-pass fwd", "xbpa": "band-pass aft", "xbpr": "band-pass right",
-             "xbpl": "band-pass left", "xbpm": "band-pass median", "xref": "reference",
-             "xpdf": "TSL14S fwd", "xpda": "TSL14S aft", "xpdr": "TSL14S right", "xpdl": "TSL14S left",
-             "xpdm": "TSL14S median", "xest": "estimator"}.get(parts[1] if len(parts) > 1 else "", parts[1]
-                                                               if len(parts) > 1 else device)
+    path = parts[1:]                         # drop the element letter
+    where = device
+    for n in range(len(path), 0, -1):
+        key = ".".join(path[:n])
+        if key in labels:
+            where = labels[key]
+            break
     leaf = parts[-1]
-    kind = {"rvn": "op-amp voltage noise", "rinp": "op-amp current noise (+)", "rinn": "op-amp current noise (-)",
-            "rsn": "photocurrent shot noise", "rf": "feedback resistor"}.get(leaf, f"resistor {leaf}")
-    if "xroll" in parts:
-        where = "roll difference amplifier"
-    elif "xpitch" in parts:
-        where = "pitch difference amplifier"
-    elif "xcm" in parts:
-        where = "common-mode summer"
+    if leaf in _KIND:
+        kind = _KIND[leaf]
+    elif len(path) > 2 and leaf == "rf" and path[-2] == "x1":
+        kind = "5 MOhm transimpedance resistor"       # inside a TSL14S_<DIR> wrapper
+    elif len(path) == 1:
+        kind = "thermal noise"
+    else:
+        kind = f"resistor {leaf}"
     return f"{where}: {kind}"
 
 
@@ -65,7 +75,7 @@ def measure(chain, output="p_hat", conditions=DEFAULT):
         m = re.fullmatch(r"onoise_(.+)", key)
         if not m or key.endswith(("_1overf", "_thermal")) or key == "onoise_spectrum":
             continue
-        name = group_of(m.group(1))
+        name = group_of(m.group(1), chain.labels)
         contributions[name] = contributions.get(name, 0.0) + integrate(f, vec, band_hz) ** 2
     ranked = sorted(((k, np.sqrt(v)) for k, v in contributions.items()), key=lambda kv: -kv[1])
     return {"f": f, "density": result["onoise_spectrum"], "rms": integrate(f, result["onoise_spectrum"], band_hz),

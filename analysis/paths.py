@@ -8,5 +8,6 @@ ROOT = Path(__file__).resolve().parent.parent
 SPICE_DIR = ROOT / "spice"
 MODELS_LIB_DIR = SPICE_DIR / "models"
 STAGES_DIR = SPICE_DIR / "stages"
-VALUES_FILE = STAGES_DIR / "values.inc"
 BUILD_DIR = ROOT / "build"
+# generated from the KiCad schematic on every run (analysis/values.ensure_values_file)
+VALUES_FILE = BUILD_DIR / "values.inc"

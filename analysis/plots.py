@@ -81,7 +81,7 @@ def sensitivity_plot(rows, xlabel, ylabel, title, mark=None):
     return fig
 
 
-def noise_plot(data, top=5):
+def noise_plot(data, labels, top=5):
     """Output noise density of p_hat with the largest contributors, and the rate band."""
     fig, ax = plt.subplots(figsize=(7.0, 3.4))
     w = 2 * np.pi * data["f"]
@@ -91,7 +91,7 @@ def noise_plot(data, top=5):
     ranked = sorted(((k, v) for k, v in raw.items() if k.startswith("onoise_") and k != "onoise_spectrum"
                      and not k.endswith(("_1overf", "_thermal"))), key=lambda kv: -np.max(kv[1]))
     for key, vec in ranked[:top]:
-        ax.loglog(w, vec, lw=0.9, label=group_of(key[len("onoise_"):]))
+        ax.loglog(w, vec, lw=0.9, label=group_of(key[len("onoise_"):], labels))
     lo, hi = (2 * np.pi * f for f in data["band_hz"])
     ax.axvspan(lo, hi, color="C2", alpha=0.08, label="rate band")
     ax.set_xlabel("angular frequency (rad/s)")

@@ -13,7 +13,7 @@ from .checks import bound_check
 from .conditions import DEFAULT
 from .tolerance import PERCENTILES, summarise
 
-__all__ = ["beyond_section", "egomotion_checks", "egomotion_section"]
+__all__ = ["beyond_section", "board_section", "egomotion_checks", "egomotion_section"]
 
 
 def _rows(items, head):
@@ -37,7 +37,7 @@ def beyond_section(v, figure_html, checks_table, conditions=DEFAULT):
     nominal = bp.characteristic_frequencies(stage)
     pct = summarise(tol)
     pct_rows = [(k, *vals) for k, vals in pct.items()]
-    tol_text = ", ".join(f"{k} {100 * x:g} %" for k, x in tol["tolerances"].items())
+    tol_text = ", ".join(f"{k} {100 * x:g} %" for k, x in sorted(tol["tolerances"].items()))
     return f"""<h2>7. Beyond the dissertation: noise</h2>
 <p>ngspice <code>.noise</code> of p_hat about vref, all photodiodes at {conditions.e0:g} uW/cm<sup>2</sup>. The
 TSL14S model carries the shot noise of its photocurrent and the thermal noise of its 5 MOhm; the ISL28208 model its
@@ -47,7 +47,7 @@ scale {scale * 1e3:.2f} mV per rad/s (measured; {nz['analytic_scale'] * 1e3:.2f}
 assumed contrast k = {conditions.k_e:g} uW/cm<sup>2</sup> per rad) that is a <b>noise-equivalent rate of
 {nz['equivalent_rate']:.2e} rad/s rms</b> ({np.degrees(nz['equivalent_rate']):.3f} deg/s). The scale, and so
 this figure, is proportional to the scene contrast k.</p>
-{figure_html(plots.noise_plot(nz), "noise density")}
+{figure_html(plots.noise_plot(nz, nz["labels"]), "noise density")}
 {_rows(contrib, ["contributor", "V rms in band", "rad/s rms"])}
 {checks_table(of("noise.") + of("scale."))}
 <h2>8. Beyond the dissertation: mains flicker</h2>
@@ -61,8 +61,8 @@ lamp on another mains phase the rejection is gone and the ripple reads as severa
 {checks_table(of("flicker."))}
 <h2>9. Beyond the dissertation: component tolerances</h2>
 <p>{tol['runs']} runs in one ngspice process (seed {tol['seed']}), each part drawn as nominal * (1 + N(0, tol/3))
-clipped at +-tol, with the tolerances the board's BOM specifies: {html.escape(tol_text)} (R: resistors, C: the C0G
-band-pass capacitors, Rmatched: the 0.1 % thin-film difference-amplifier resistors). Each run fits wL, wH, wo to the
+clipped at +-tol, on {html.escape(tol['chain'])}, with the tolerances the board's BOM states for each role
+(the Spec field of the schematic): {html.escape(tol_text)}. Each run fits wL, wH, wo to the
 forward channel and measures the matrix E, the cross-axis leak (q_hat per unit roll relative to p_hat per unit roll)
 and the common-mode leak (p_hat for equal light on all four, relative to p_hat for a unit roll) at 10 rad/s.</p>
 {figure_html(plots.tolerance_histograms(tol, nominal), "tolerance histograms")}
@@ -71,6 +71,35 @@ and the common-mode leak (p_hat for equal light on all four, relative to p_hat f
 sees only fwd/aft: a misaligned mounting of the photodiodes, not the electronics, would set it. The common-mode leak
 is set by the mismatch of the band-pass channels (5 % capacitors), not by the 0.1 % estimator resistors.</p>
 {checks_table(of("tolerance."))}"""
+
+
+def board_section(v, summary, pictures, checks_table):
+    """The KiCad board: what it is, its checks, and the pictures kicad-cli made of it."""
+    b = v.data["board"]
+    of = lambda prefix: [c for c in v.checks if c.name.startswith(prefix)]
+    rules = summary.get("rules", {})
+    rows = [("size", f"{summary.get('width_mm', float('nan')):.1f} x {summary.get('height_mm', float('nan')):.1f} mm"),
+            ("copper layers", f"{summary.get('layer_count', '?')} ({', '.join(summary.get('copper_layers', []))}), "
+                              f"{summary.get('thickness_mm', '?')} mm"),
+            ("routing", f"{summary.get('track_segments', '?')} track segments, {summary.get('vias', '?')} vias, "
+                        f"widths {summary.get('track_widths_mm', '?')} mm, {summary.get('zones', '?')} ground zones"),
+            ("parts on the board", str(summary.get("parts_on_board", "?"))),
+            ("rules", ", ".join(f"{k} {x}" for k, x in rules.items()) if isinstance(rules, dict) else str(rules)),
+            ("KiCad", str(summary.get("kicad", "")))]
+    table = "<table>" + "".join(f"<tr><th class=l>{html.escape(k)}</th><td class=l>{html.escape(x)}</td></tr>"
+                                for k, x in rows) + "</table>"
+    pics = "".join(f'<figure><img alt="{html.escape(alt)}" src="{html.escape(name)}" style="max-width:48%">'
+                   f"<figcaption class=note>{html.escape(alt)}</figcaption></figure>" for name, alt in pictures)
+    bp_checks = [c for ch in b["bandpass"] for c in of(f"board_bandpass_{ch}.")]
+    return f"""<h2>11. The KiCad board (hardware/ocellar_pcb), simulated from its own schematic</h2>
+<p>The netlist below is exported by <code>kicad-cli sch export netlist --format spice</code> from the schematic on
+every run; the expected values are computed from the values read from the same schematic (each part's Role field),
+so changing a part in KiCad changes both. The schematic PDF, Gerbers, BOM and positions are in
+<code>build/ocellar_pcb/</code> (<code>bash scripts/board_outputs.sh</code>).</p>
+{table}{pics}
+{checks_table(of("board."))}
+<h3>Band-pass channels on the board against (3.3), (3.4)</h3>{checks_table(bp_checks)}
+<h3>Estimator and end-to-end matrices on the board</h3>{checks_table(of("board_estimator4."))}"""
 
 
 def egomotion_checks(results):

@@ -1,7 +1,8 @@
 """Component-tolerance Monte Carlo of the 4-photodiode chain (beyond the dissertation).
 
 Component values are drawn in Python (fixed seed; Gaussian with sigma = tolerance/3,
-clipped at the tolerance) and applied inside ONE ngspice process with ``alter``; each
+clipped at the tolerance; the tolerance of each part is the one its BOM line states,
+``values['TOL_<ROLE>']``) and applied inside ONE ngspice process with ``alter``; each
 run does a short AC sweep of the forward band-pass channel (fitted for wL, wH, wo)
 and four single-frequency AC solves with light on one photodiode at a time
 (superposition: the estimation matrix, the cross-axis leak p -> q_hat, and the
@@ -17,33 +18,30 @@ from bioflight.models import estimator as est
 
 from .chain import LIGHT_NODES
 from .conditions import DEFAULT
-from .errors import SimulationError
+from .errors import SimulationError, ValueFormatError
 from .fitting import fit_bandpass
 from .ngspice import ngspice_path
 
-__all__ = ["STAGE_ELEMENTS", "draw", "run", "summarise", "PERCENTILES"]
+__all__ = ["draw", "run", "summarise", "PERCENTILES"]
 
 PERCENTILES = (1, 50, 99)
 OMEGA = 10.0
 SWEEP_W = np.logspace(0, np.log10(5e3), 25)
-CHANNEL_INSTANCE = {"fwd": "xbpf", "aft": "xbpa", "right": "xbpr", "left": "xbpl"}
-# (ngspice element, kind, value key) of the stage netlist ocellar4.cir
-STAGE_ELEMENTS = (
-    [(f"@r.{x}.rs[resistance]", "R", "RS") for x in CHANNEL_INSTANCE.values()]
-    + [(f"@c.{x}.cs[capacitance]", "C", "CS") for x in CHANNEL_INSTANCE.values()]
-    + [(f"@r.{x}.rf[resistance]", "R", "RF") for x in CHANNEL_INSTANCE.values()]
-    + [(f"@c.{x}.cf[capacitance]", "C", "CF") for x in CHANNEL_INSTANCE.values()]
-    + [(f"@r.xest.xroll.r{k}[resistance]", "Rmatched", f"RC{k}") for k in range(1, 5)]
-    + [(f"@r.xest.xpitch.r{k}[resistance]", "Rmatched", f"RP{k}") for k in range(1, 5)]
-    + [(f"@r.xest.xcm.r{k}[resistance]", "R", "RCMI") for k in "abcd"]
-    + [("@r.xest.xcm.rf[resistance]", "R", "RCMF")])
+def tolerances_of(values, elements):
+    """{value key: tolerance} of the chain's valued parts, from the TOL_<key> values."""
+    missing = sorted({key for _, key in elements if f"TOL_{key}" not in values})
+    if missing:
+        raise ValueFormatError(f"no tolerance for {', '.join(missing)} (expected TOL_<ROLE> values, "
+                               "generated from the parts' Spec field)")
+    return {key: values[f"TOL_{key}"] for _, key in elements}
 
 
-def draw(values, tolerances, runs, seed=20150101, elements=STAGE_ELEMENTS):
+def draw(values, elements, runs, seed=20150101):
     """Sampled values, shape (runs, elements): nominal * (1 + clip(N(0, tol/3), +-tol))."""
     rng = np.random.default_rng(seed)
-    nominal = np.array([values[key] for _, _, key in elements])
-    tol = np.array([tolerances[kind] for _, kind, _ in elements])
+    tolerances = tolerances_of(values, elements)
+    nominal = np.array([values[key] for _, key in elements])
+    tol = np.array([tolerances[key] for _, key in elements])
     dev = np.clip(rng.normal(0.0, 1.0, (runs, len(elements))) * tol / 3, -tol, tol)
     return nominal * (1 + dev)
 
@@ -58,7 +56,7 @@ def _deck(chain, samples, elements, conditions):
     ctl = [".control", "set numdgt=12"]
     for run, row in enumerate(samples):
         ctl.append(f"echo RUN {run}")
-        ctl += [f"alter {name} = {value:.9g}" for (name, _, _), value in zip(elements, row)]
+        ctl += [f"alter {name} = {value:.9g}" for (name, _), value in zip(elements, row)]
         ctl += [f"alter VL{j} acmag={1 if j == 0 else 0}" for j in range(len(lights))]
         ctl.append("ac lin 25 0.159155 795.775")   # placeholder grid replaced below
         ctl += [f"echo SWEEP 0", f"print v({chain.node('bp_fwd')})",
@@ -107,14 +105,16 @@ def _parse(stdout, runs, n_lights):
     return per_run
 
 
-def run(chain, tolerances, runs=1000, seed=20150101, elements=STAGE_ELEMENTS, conditions=DEFAULT,
-        progress=False):
-    """Run the Monte Carlo; returns per-run arrays of the quantities of interest."""
+def run(chain, runs=1000, seed=20150101, conditions=DEFAULT, progress=False):
+    """Run the Monte Carlo over ``chain.elements``; returns per-run arrays."""
     import subprocess
     import tempfile
     from pathlib import Path
 
-    samples = draw(chain.values, tolerances, runs, seed, elements)
+    elements = chain.elements
+    if not elements:
+        raise ValueFormatError(f"{chain.name}: no valued parts listed for the tolerance Monte Carlo")
+    samples = draw(chain.values, elements, runs, seed)
     deck = _deck(chain, samples, elements, conditions)
     with tempfile.TemporaryDirectory(prefix="bioflight-mc-") as tmp:
         path = Path(tmp) / "mc.cir"
@@ -152,7 +152,7 @@ def run(chain, tolerances, runs=1000, seed=20150101, elements=STAGE_ELEMENTS, co
         cm_leak.append(abs(t[0].sum()) / abs(rate[0, 0]))
     return {"wL": np.array(w_l), "wH": np.array(w_h), "wo": np.array(w_o), "E": np.array(e_mats),
             "cross_p_to_q": np.array(cross), "cm_into_p": np.array(cm_leak), "runs": runs, "seed": seed,
-            "tolerances": dict(tolerances), "samples": samples}
+            "tolerances": tolerances_of(chain.values, elements), "samples": samples, "chain": chain.name}
 
 
 def summarise(result):

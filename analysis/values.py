@@ -1,8 +1,10 @@
 """Component values of the ocellar chain, read from the file the netlists include.
 
-``spice/stages/values.inc`` holds ``.param NAME=VALUE`` lines. ngspice reads it for
-the simulations and this module reads it for the analytic expectations, so a value
-is written once. Every value is checked by :func:`parse_spice_number`.
+The KiCad schematic is where a value is written. :func:`ensure_values_file` turns it
+into ``build/values.inc`` (``.param NAME=VALUE`` lines, and TOL_NAME for the BOM
+tolerances); ngspice includes that file in the stage netlists and this module reads
+it for the analytic expectations. A hand-written file in the same format can be
+given instead for a what-if study. Every value is checked by :func:`parse_spice_number`.
 """
 
 import re
@@ -12,18 +14,26 @@ from .errors import ValueFormatError
 from .paths import VALUES_FILE
 from .spice_numbers import parse_spice_number
 
-__all__ = ["read_values", "require"]
+__all__ = ["ensure_values_file", "read_values", "require"]
 
 _ASSIGN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\s*=\s*(\S+)")
 
 
-def read_values(path=VALUES_FILE):
+def ensure_values_file(path=None):
+    """``path`` if given; otherwise write build/values.inc from the schematic and return it."""
+    if path is not None:
+        return Path(path)
+    from .board import write_values_file
+    return write_values_file(VALUES_FILE)
+
+
+def read_values(path=None):
     """Return {NAME: value} from the ``.param`` lines of a SPICE include file.
 
     Names are upper-cased (SPICE is case-insensitive). A malformed, negative or
     repeated value raises ValueFormatError naming the file, line and parameter.
     """
-    path = Path(path)
+    path = ensure_values_file(path)
     try:
         lines = path.read_text().splitlines()
     except OSError as exc:

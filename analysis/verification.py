@@ -8,10 +8,9 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from . import bandpass_checks, beyond_checks, device_isl28208, device_tsl14s, estimator_checks
+from . import bandpass_checks, beyond_checks, board_checks, device_isl28208, device_tsl14s, estimator_checks
 from .chain import stage_chain3, stage_chain4
-from .paths import VALUES_FILE
-from .values import read_values
+from .values import ensure_values_file, read_values
 
 __all__ = ["Verification", "run", "STEPS"]
 
@@ -63,8 +62,9 @@ def _estimator3(v, ctx):
 
 
 def _beyond(v, ctx):
-    chain = stage_chain4(ctx["values_file"])
-    e2e = v.data["estimator4"]["ac"]
+    # on the real board when it has been checked, else on the stage netlists
+    chain = ctx.get("board_chain") or stage_chain4(ctx["values_file"])
+    e2e = (v.data["board"]["estimator"] if "board" in v.data else v.data["estimator4"])["ac"]
     for name, (cs, data) in (("noise", beyond_checks.noise_checks(chain, e2e)),
                              ("flicker", beyond_checks.flicker_checks(chain)),
                              ("tolerance", beyond_checks.tolerance_checks(chain, ctx["mc_runs"],
@@ -75,15 +75,17 @@ def _beyond(v, ctx):
 
 STEPS = [("device models", _devices), ("band-pass stage", _bandpass), ("difference amplifier", _diffamp),
          ("4-photodiode chain", _estimator4), ("3-photodiode chain", _estimator3),
+         ("KiCad board: ERC, DRC, exported netlist", board_checks.board_step),
          ("noise, flicker, tolerances", _beyond)]
 
 
-def run(values_file=VALUES_FILE, progress=True, extra_steps=(), mc_runs=1000):
+def run(values_file=None, progress=True, extra_steps=(), mc_runs=1000):
     """Run every step; ``extra_steps`` are (label, function(verification, context)) pairs.
 
     ``mc_runs`` sets the size of the tolerance Monte Carlo (1000 for the report).
     """
     v = Verification()
+    values_file = ensure_values_file(values_file)
     ctx = {"values_file": values_file, "values": read_values(values_file), "mc_runs": mc_runs,
            "progress": progress}
     steps = list(STEPS) + list(extra_steps)
@@ -94,4 +96,5 @@ def run(values_file=VALUES_FILE, progress=True, extra_steps=(), mc_runs=1000):
         step(v, ctx)
         v.timings[label] = time.perf_counter() - start
     v.data["values"] = ctx["values"]
+    v.data["values_file"] = values_file
     return v

@@ -1,12 +1,13 @@
 """Component values: strict parsing, and one clear error line for a bad value."""
 
+import re
+
 import pytest
 
 from bioflight.analysis.cli import main
 from bioflight.analysis.errors import ValueFormatError
-from bioflight.analysis.paths import VALUES_FILE
 from bioflight.analysis.spice_numbers import parse_spice_number
-from bioflight.analysis.values import read_values
+from bioflight.analysis.values import ensure_values_file, read_values
 
 
 @pytest.mark.parametrize("text, value", [("1.1k", 1100.0), ("470n", 470e-9), ("2.2meg", 2.2e6),
@@ -26,15 +27,16 @@ def test_malformed_numbers(text, words):
 
 
 def test_values_file_matches_table_3_1():
-    """Table 3.1 of the dissertation, read back from the file the netlists include."""
+    """Table 3.1 of the dissertation, read back from the file generated from the schematic."""
     v = read_values()
     assert (v["RS"], v["CS"], v["RF"], v["CF"]) == pytest.approx((1.1e3, 1e-6, 20e3, 0.47e-6))
-    assert all(v[f"RC{k}"] == pytest.approx(1e3) for k in range(1, 7))
+    assert all(v[f"RC{k}"] == pytest.approx(1e3) for k in range(1, 5))
+    assert all(v[f"RP{k}"] == pytest.approx(1e3) for k in range(1, 5))
 
 
 @pytest.mark.parametrize("bad", ["-1k", "1.1kk", "abc"])
 def test_cli_reports_bad_value_in_one_line(tmp_path, capsys, bad):
-    text = VALUES_FILE.read_text().replace("RF=20k", f"RF={bad}")
+    text = re.sub(r"\bRF=\S+", f"RF={bad}", ensure_values_file().read_text())
     broken = tmp_path / "values.inc"
     broken.write_text(text)
     code = main(["check", "--values", str(broken), "--quiet"])
