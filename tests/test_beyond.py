@@ -30,9 +30,12 @@ def test_common_mode_gain_limits():
 def test_noise_is_dominated_by_shot_noise(verification):
     """For 60 uW/cm^2 the photocurrent shot noise (sqrt(2 q I) * 5 MOhm = 1.24 uV/rtHz at
     the TSL14S output) exceeds the 5 MOhm thermal noise (0.29 uV/rtHz) by sqrt(2 q I R / 4kT)."""
-    ranked = verification.data["noise"]["contributions"]
-    assert "shot noise" in ranked[0][0]
-    shot, thermal = [rms for name, rms in ranked if "TSL14S right" in name]
+    ranked = dict(verification.data["noise"]["contributions"])
+    top = verification.data["noise"]["contributions"][0][0]
+    assert top.endswith("photocurrent shot noise")
+    sensor = top.split(":")[0]
+    shot = ranked[f"{sensor}: photocurrent shot noise"]
+    thermal = ranked[f"{sensor}: 5 MOhm transimpedance resistor"]
     q, kt4 = 1.602176634e-19, 4 * 1.380649e-23 * 300.15
     expected = np.sqrt(2 * q * 3.2e-9 * 60 * 5e6 / kt4)
     assert shot / thermal == pytest.approx(expected, rel=0.01)
