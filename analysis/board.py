@@ -3,7 +3,7 @@
 Component values live in the schematic only. :func:`board_chain4` exports the
 schematic's SPICE netlist with kicad-cli and reads the values the analytic
 expectations need from the same schematic: every part that sets a value of the
-chain carries a field ``Role`` naming its key of spice/stages/values.inc (RS, CS,
+chain carries a field ``Role`` naming its key in build/values.inc (RS, CS,
 RF, CF, RC1..RC4, RP1..RP4, RCMI, RCMF, RREF1, RREF2, CREF). Parts sharing a role
 (the four band-pass channels, the four RCMI) must agree. VSUP is the ``VSUP=``
 parameter of the connector J1, which the simulation treats as the flight

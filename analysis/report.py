@@ -184,7 +184,7 @@ def write_report(v, out_dir, versions, sensitivity=(), extra_sections=()):
 the dissertation's numbers are shown beside them for comparison only.</p>
 {banner}
 <table><tr><th class=l>tool</th><th class=l>version</th></tr>{vers}</table>
-<details><summary>Component values (spice/stages/values.inc)</summary><table>{value_rows}</table></details>
+<details><summary>Component values (from the KiCad schematic, via build/values.inc)</summary><table>{value_rows}</table></details>
 <h2>1. Device models</h2>
 <p>Each figure of the TSL14S and ISL28208 models measured back from a simulation bench
 (<code>analysis/device_tsl14s.py</code>, <code>analysis/device_isl28208.py</code>).</p>

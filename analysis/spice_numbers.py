@@ -27,7 +27,7 @@ def parse_spice_number(text, where, allow_zero=False):
     text : str
         The number as written, e.g. ``"1.1k"``.
     where : str
-        What the number is, for the message (``"spice/stages/values.inc:7: RS"``).
+        What the number is, for the message (``"values.inc:7: RS"``).
     allow_zero : bool
         Accept 0 (a supply or offset may be zero; a component value may not).
     """
