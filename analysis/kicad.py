@@ -8,13 +8,13 @@ exits 2 when a Sim.Library file is missing, and that must not pass silently.
 
 import json
 import os
-import re
 import shutil
 import subprocess
 import tempfile
 from pathlib import Path
 
 from .errors import BioflightError, ToolMissingError
+from .sexpr import parse_sexpr
 
 __all__ = ["KicadError", "INSTALL_HINT", "kicad_cli_path", "kicad_version", "run_kicad_cli",
            "export_spice_netlist", "export_netlist", "run_erc", "run_drc", "parse_sexpr"]
@@ -158,25 +158,3 @@ def run_drc(pcb, out_json=None, parity=True):
     return result
 
 
-_TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|\(|\)|[^\s()"]+')
-
-
-def parse_sexpr(text):
-    """KiCad s-expression text -> nested lists of strings (quotes removed)."""
-    stack, cur = [], []
-    for tok in _TOKEN.findall(text):
-        if tok == "(":
-            stack.append(cur)
-            cur = []
-        elif tok == ")":
-            if not stack:
-                raise ValueError("unbalanced ')' in s-expression")
-            done, cur = cur, stack.pop()
-            cur.append(done)
-        elif tok.startswith('"'):
-            cur.append(re.sub(r'\\(.)', r'\1', tok[1:-1]))
-        else:
-            cur.append(tok)
-    if stack:
-        raise ValueError("unbalanced '(' in s-expression")
-    return cur[0] if len(cur) == 1 else cur

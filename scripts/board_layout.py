@@ -25,8 +25,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from board_sexpr import parse  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "analysis"))
+from sexpr import parse_sexpr as parse  # noqa: E402  (no package imports: loads by path)
 
 import pcbnew  # noqa: E402
 
