@@ -3,7 +3,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.setup-done
 
-.PHONY: setup report test clean
+.PHONY: setup report test clean board-outputs
 setup: $(STAMP)
 $(STAMP): pyproject.toml scripts/setup.sh
 	bash scripts/setup.sh
@@ -16,3 +16,6 @@ test: $(STAMP)
 
 clean:
 	rm -rf build
+
+board-outputs: $(STAMP)
+	bash scripts/board_outputs.sh
