@@ -45,3 +45,11 @@ def test_simulate_prints_a_good_netlist(tmp_path, capsys):
     assert main(["simulate", str(deck), "v(b)"]) == 0
     out = capsys.readouterr().out
     assert float(out.split()[1]) == pytest.approx(1.0, rel=1e-9)   # 3 V * 1k / 3k
+
+
+def test_missing_kicad_cli(monkeypatch, capsys):
+    """Without kicad-cli the schematic's values cannot be read: one line, how to install."""
+    monkeypatch.setenv("BIOFLIGHT_KICAD_CLI", "/nonexistent/kicad-cli")
+    assert main(["values", "--out", "/tmp/bioflight-never-written.inc"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "kicad-cli not found" in err[0] and "apt-get install" in err[0]
