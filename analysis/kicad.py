@@ -8,13 +8,13 @@ exits 2 when a Sim.Library file is missing, and that must not pass silently.
 
 import json
 import os
-import shutil
 import subprocess
 import tempfile
 from pathlib import Path
 
-from .errors import BioflightError, ToolMissingError
+from .errors import BioflightError
 from .sexpr import parse_sexpr
+from .tools import find_tool
 
 __all__ = ["KicadError", "INSTALL_HINT", "kicad_cli_path", "kicad_version", "run_kicad_cli",
            "export_spice_netlist", "export_netlist", "run_erc", "run_drc", "parse_sexpr"]
@@ -46,11 +46,7 @@ def _config_home():
 
 def kicad_cli_path():
     """Path of kicad-cli, honouring $BIOFLIGHT_KICAD_CLI."""
-    wanted = os.environ.get("BIOFLIGHT_KICAD_CLI", "kicad-cli")
-    found = shutil.which(wanted)
-    if not found:
-        raise ToolMissingError(f"kicad-cli not found (looked for {wanted!r} on PATH); {INSTALL_HINT}")
-    return found
+    return find_tool("kicad-cli", "BIOFLIGHT_KICAD_CLI", INSTALL_HINT)
 
 
 def run_kicad_cli(args, what, ok_codes=(0,), timeout=300):

@@ -6,16 +6,15 @@ raw file. ngspice's own words are kept: if it stops short (no convergence, a syn
 error, a missing model) :class:`SimulationError` quotes them.
 """
 
-import os
 import re
-import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import SimulationError, ToolMissingError
+from .errors import SimulationError
 from .rawfile import read_raw
+from .tools import find_tool
 
 __all__ = ["Analysis", "ngspice_path", "ngspice_version", "run_deck"]
 
@@ -43,11 +42,7 @@ class Analysis:
 
 def ngspice_path():
     """Path of the ngspice executable, honouring $BIOFLIGHT_NGSPICE."""
-    wanted = os.environ.get("BIOFLIGHT_NGSPICE", "ngspice")
-    found = shutil.which(wanted)
-    if not found:
-        raise ToolMissingError(f"ngspice not found (looked for {wanted!r} on PATH); {INSTALL_HINT}")
-    return found
+    return find_tool("ngspice", "BIOFLIGHT_NGSPICE", INSTALL_HINT)
 
 
 def ngspice_version():
