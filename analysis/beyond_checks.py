@@ -8,7 +8,7 @@ from bioflight.models import bandpass as bp
 from bioflight.models import diffamp as da
 
 from . import flicker, noise, rate_scale, tolerance
-from .checks import absolute_check, relative_check
+from .checks import relative_check
 from .conditions import DEFAULT
 from .device_isl28208 import params as opamp_params
 from .estimator_checks import photoreceptor, roll_amp

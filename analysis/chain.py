@@ -7,7 +7,6 @@ the benches add light sources, the supply if the chain has none, and the analyse
 """
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from .paths import STAGES_DIR
 from .values import ensure_values_file, read_values

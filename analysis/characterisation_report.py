@@ -69,7 +69,7 @@ def section_html(result, figure_html, checks_table):
     cmin = st.coherence_min
     band_p = ch["bands"]["true_p"][cmin]
     band_90 = ch["bands"]["true_p"][0.9]
-    cmp_t, cmp_g = ch["compare"]["true_p"], ch["compare"]["gyro_p"]
+    cmp_t = ch["compare"]["true_p"]
     sf = r.surface
     amps = np.degrees(sf["amplitudes"])
     gain_db = sf["gain_gyro_db"]

@@ -11,72 +11,8 @@ __all__ = ["main"]
 
 
 def _report(args):
-    from .report import write_report
-    from .sensitivity import bandpass_error_vs
-    from .verification import run
-    from .versions import tool_versions
-
-    extra, sections = [], []
-    if not args.no_identification:
-        extra.append(("Monte Carlo identification (ch. 2.1.2)", _identification))
-    v = run(args.values, progress=not args.quiet, extra_steps=extra, mc_runs=args.mc_runs)
-    if "identification" in v.data:
-        from .report import checks_table, figure_html
-        from .report_sections import egomotion_section
-        results, checks = v.data["identification"]
-        sections.append(egomotion_section(results, checks, figure_html, checks_table))
-    sens = []
-    if not args.no_sensitivity:
-        if not args.quiet:
-            print("[+] sensitivity to the assumed op-amp figures ...", file=sys.stderr, flush=True)
-        vf = v.data["values_file"]
-        sens = [("GBW", bandpass_error_vs("GBW", [0.1e6, 0.2e6, 0.4e6, 1e6, 3e6], vf), 0.4e6),
-                ("AOL", bandpass_error_vs("AOL", [1e4, 1e5, 1e6, 1e7], vf), 1e6)]
-    if "board" in v.data:
-        sections.insert(0, _board_section(v, args))
-    html_path, json_path = write_report(v, args.out, tool_versions(), sens, sections)
-    return v, html_path, json_path
-
-
-def _board_section(v, args):
-    import shutil
-
-    from . import board
-    from .report import checks_table
-    from .report_sections import board_section
-    if not args.quiet:
-        print("[+] board outputs (Gerbers, BOM, schematic PDF, renders) ...", file=sys.stderr, flush=True)
-    files = board.outputs(render=not args.no_render)
-    summary = board.board_summary(run_checks=False)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    pictures = []
-    for key, name, alt in (("render_iso_png", "board-render.png", "3D render (kicad-cli pcb render)"),
-                           ("board_svg", "board-top.svg", "top copper, silkscreen and outline"),
-                           ("board_svg_bottom", "board-bottom.svg", "bottom side (mirrored)")):
-        if key in files and Path(files[key]).exists():
-            shutil.copy(files[key], out / name)
-            pictures.append((name, alt))
-    # one picture per sheet file: the band-pass sheet is drawn once, used four times
-    sheets = [s for s in sorted(Path(files["schematic_svg"]).glob("*.svg"))
-              if "bandpass_" not in s.stem or s.stem.endswith("bandpass_fwd")]
-    for k, sheet in enumerate(sheets):
-        shutil.copy(sheet, out / f"schematic-{k}.svg")
-        pictures.append((f"schematic-{k}.svg", f"schematic sheet {sheet.stem}"))
-    return board_section(v, summary, pictures, checks_table)
-
-
-def _identification(v, ctx):
-    import os
-
-    from bioflight.models.identification import IdentificationSettings, run_identification
-
-    from .report_sections import egomotion_checks
-    settings = IdentificationSettings(n_workers=max(1, min(2, os.cpu_count() or 1)))
-    results = run_identification(settings=settings, progress=ctx["progress"])
-    checks = egomotion_checks(results)
-    v.checks += checks
-    v.data["identification"] = (results, checks)
+    from .full_report import build_report
+    return build_report(args)
 
 
 def _check(args):
@@ -112,6 +48,8 @@ def main(argv=None):
             p.add_argument("--out", type=Path, default=Path("build/report"))
             p.add_argument("--no-sensitivity", action="store_true", help="skip the parameter sweeps")
             p.add_argument("--no-render", action="store_true", help="skip the 3D renders of the board")
+            p.add_argument("--no-characterisation", action="store_true",
+                           help="skip the sensor-in-the-loop characterisation of ch. 3.2 (about 1.5 minutes)")
             p.add_argument("--no-identification", action="store_true",
                            help="skip the Monte Carlo identification of ch. 2.1.2 (about a minute)")
     p = sub.add_parser("values", help="write the schematic's component values as .param lines")

@@ -35,7 +35,7 @@ def measure():
     ], "follower")
     noise_v, = _follower(["VIN inp 0 DC 2.5 AC 1"], [
         Analysis("noise v(out) VIN lin 1 1k 1k", ["onoise_spectrum"], plot="noise1")], "noise_v")
-    noise_i, bias = _follower([f"VIN src 0 DC 2.5 AC 1", f"RS src inp {R_NOISE_SRC:g} noisy=0"], [
+    noise_i, bias = _follower(["VIN src 0 DC 2.5 AC 1", f"RS src inp {R_NOISE_SRC:g} noisy=0"], [
         Analysis("noise v(out) VIN lin 1 1k 1k", ["onoise_spectrum"], plot="noise1"),
         Analysis("op", ["v(out)", "v(src)"], prelude=[f"alter RS resistance={R_BIAS_SRC:g}"]),
     ], "noise_i")

@@ -53,24 +53,24 @@ def _deck(chain, samples, elements, conditions):
     f = OMEGA / (2 * np.pi)
     outs = " ".join(f"v({chain.node(o)})" for o in ("p_hat", "q_hat", "cm"))
     bps = " ".join(f"v({chain.node('bp_' + c)})" for c in chain.channels)
+    # a logarithmic sweep over SWEEP_W rad/s for the band-pass fit
+    fmin, fmax = SWEEP_W[0] / (2 * np.pi), SWEEP_W[-1] / (2 * np.pi)
+    per_dec = (len(SWEEP_W) - 1) / np.log10(fmax / fmin)
+    sweep = f"ac dec {per_dec:.10g} {fmin:.10g} {fmax * 1.0001:.10g}"
     ctl = [".control", "set numdgt=12"]
     for run, row in enumerate(samples):
         ctl.append(f"echo RUN {run}")
         ctl += [f"alter {name} = {value:.9g}" for (name, _), value in zip(elements, row)]
         ctl += [f"alter VL{j} acmag={1 if j == 0 else 0}" for j in range(len(lights))]
-        ctl.append("ac lin 25 0.159155 795.775")   # placeholder grid replaced below
-        ctl += [f"echo SWEEP 0", f"print v({chain.node('bp_fwd')})",
-                f"echo SWEEP 1", f"print v({chain.node('pd_fwd')})"]
+        ctl.append(sweep)
+        ctl += ["echo SWEEP 0", f"print v({chain.node('bp_fwd')})",
+                "echo SWEEP 1", f"print v({chain.node('pd_fwd')})"]
         for k in range(len(lights)):
             ctl += [f"alter VL{j} acmag={1 if j == k else 0}" for j in range(len(lights))]
             ctl += [f"ac lin 1 {f:.10g} {f:.10g}", f"echo EXC {k}", f"print {outs} {bps}"]
         ctl.append("destroy all")
     ctl += ["quit", ".endc", ".end"]
-    text = "\n".join(lines + ctl)
-    # a logarithmic sweep of SWEEP_W rad/s for the band-pass fit
-    fmin, fmax = SWEEP_W[0] / (2 * np.pi), SWEEP_W[-1] / (2 * np.pi)
-    per_dec = (len(SWEEP_W) - 1) / np.log10(fmax / fmin)
-    return text.replace("ac lin 25 0.159155 795.775", f"ac dec {per_dec:.10g} {fmin:.10g} {fmax * 1.0001:.10g}")
+    return "\n".join(lines + ctl)
 
 
 _NUM = r"[-+0-9.eE]+"

@@ -7,7 +7,7 @@ from bioflight.analysis.cli import main
 
 def test_report_files(tmp_path):
     out = tmp_path / "report"
-    assert main(["report", "--out", str(out), "--quiet", "--no-sensitivity", "--no-identification", "--no-render",
+    assert main(["report", "--out", str(out), "--quiet", "--no-sensitivity", "--no-identification", "--no-characterisation", "--no-render",
                  "--mc-runs", "100"]) == 0
     record = json.loads((out / "checks.json").read_text())
     assert record["passed"] is True and record["checks"]
