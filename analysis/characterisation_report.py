@@ -212,7 +212,7 @@ at 2&deg; (the conditions' stated k_e is {r.conditions.k_e:g}). The dissertation
 ({html.escape(r.tolerances.why['welch'])}). Preferred axes: {r.tolerances.pa_scene_deg:g}&deg; from the scene's
 prediction and 1&deg; from the design axes.</p>"""
 
-    return f"""<h2>Open-loop characterisation against a gyro (ch. 3.2, figs. 3.8-3.14)</h2>
+    return f"""<h2>12. Open-loop characterisation against a gyro (ch. 3.2, figs. 3.8-3.14)</h2>
 {banner}
 {setup}
 <table><tr><th class=l>figure</th><th class=l>dissertation</th><th class=l>this simulation</th>

@@ -91,7 +91,7 @@ def board_section(v, summary, pictures, checks_table):
     pics = "".join(f'<figure><img alt="{html.escape(alt)}" src="{html.escape(name)}" style="max-width:48%">'
                    f"<figcaption class=note>{html.escape(alt)}</figcaption></figure>" for name, alt in pictures)
     bp_checks = [c for ch in b["bandpass"] for c in of(f"board_bandpass_{ch}.")]
-    return f"""<h2>11. The KiCad board (hardware/ocellar_pcb), simulated from its own schematic</h2>
+    return f"""<h2>10. The KiCad board (hardware/ocellar_pcb), simulated from its own schematic</h2>
 <p>The netlist below is exported by <code>kicad-cli sch export netlist --format spice</code> from the schematic on
 every run; the expected values are computed from the values read from the same schematic (each part's Role field),
 so changing a part in KiCad changes both. The schematic PDF, Gerbers, BOM and positions are in
@@ -130,7 +130,7 @@ def _markdown_table(text):
 
 def egomotion_section(results, checks, figure_html, checks_table):
     """Figures and tables of the Monte Carlo identification, beside (2.15)-(2.23)."""
-    parts = ["<h2>10. Monte Carlo identification of the ocellar measurement matrix (ch. 2.1.2)</h2>"]
+    parts = ["<h2>11. Monte Carlo identification of the ocellar measurement matrix (ch. 2.1.2)</h2>"]
     for key, res in results.items():
         s = res.settings
         kept = ", ".join(res.states_passing) or "none"
