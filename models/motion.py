@@ -227,8 +227,34 @@ def euler_rates_from_body(roll, pitch, p, q, r):
 
 
 # --------------------------------------------------------------------------- motions
+class _EulerView:
+    """Roll/pitch angles and their rates for a motion that defines ``euler(t)`` and
+    ``body_rates(t)``: the Euler rates follow from the analytic body rates."""
+
+    def euler_rates(self, t):
+        """(roll_dot, pitch_dot, yaw_dot) in rad/s, from the analytic body rates."""
+        roll, pitch, _ = self.euler(t)
+        return euler_rates_from_body(roll, pitch, *self.body_rates(t))
+
+    def roll(self, t):
+        """Roll angle phi (rad)."""
+        return self.euler(t)[0]
+
+    def pitch(self, t):
+        """Pitch angle theta (rad)."""
+        return self.euler(t)[1]
+
+    def roll_rate(self, t):
+        """d phi / dt (rad/s); equals p for a rotation about the roll axis."""
+        return self.euler_rates(t)[0]
+
+    def pitch_rate(self, t):
+        """d theta / dt (rad/s); equals q for a rotation about the pitch axis."""
+        return self.euler_rates(t)[1]
+
+
 @dataclass(frozen=True)
-class AxisMotion:
+class AxisMotion(_EulerView):
     """A waveform ``beta(t)`` applied about the horizontal body axis at ``azimuth``.
 
     Parameters
@@ -271,27 +297,6 @@ class AxisMotion:
             return b, np.zeros_like(b), np.zeros_like(b)
         return euler_from_rotation(self.rotations(t))
 
-    def euler_rates(self, t):
-        """(roll_dot, pitch_dot, yaw_dot) in rad/s, from the analytic body rates."""
-        roll, pitch, _ = self.euler(t)
-        return euler_rates_from_body(roll, pitch, *self.body_rates(t))
-
-    # the roll/pitch view the brief asks for
-    def roll(self, t):
-        """Roll angle phi (rad)."""
-        return self.euler(t)[0]
-
-    def pitch(self, t):
-        """Pitch angle theta (rad)."""
-        return self.euler(t)[1]
-
-    def roll_rate(self, t):
-        """d phi / dt (rad/s); equals p when the axis is the roll axis."""
-        return self.euler_rates(t)[0]
-
-    def pitch_rate(self, t):
-        """d theta / dt (rad/s); equals q when the axis is the pitch axis."""
-        return self.euler_rates(t)[1]
 
 
 @dataclass(frozen=True)
@@ -315,7 +320,7 @@ class Segment:
 
 
 @dataclass(frozen=True)
-class Sequence:
+class Sequence(_EulerView):
     """Segments played one after another; at rest (beta = 0) between and after them."""
 
     segments: tuple
@@ -373,26 +378,6 @@ class Sequence:
         """(roll, pitch, yaw) in rad."""
         return euler_from_rotation(self.rotations(t))
 
-    def euler_rates(self, t):
-        """(roll_dot, pitch_dot, yaw_dot) in rad/s."""
-        roll, pitch, _ = self.euler(t)
-        return euler_rates_from_body(roll, pitch, *self.body_rates(t))
-
-    def roll(self, t):
-        """Roll angle phi (rad)."""
-        return self.euler(t)[0]
-
-    def pitch(self, t):
-        """Pitch angle theta (rad)."""
-        return self.euler(t)[1]
-
-    def roll_rate(self, t):
-        """d phi / dt (rad/s)."""
-        return self.euler_rates(t)[0]
-
-    def pitch_rate(self, t):
-        """d theta / dt (rad/s)."""
-        return self.euler_rates(t)[1]
 
 
 # --------------------------------------------------------------------------- builders
