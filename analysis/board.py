@@ -223,6 +223,13 @@ def board_chain4(schematic=DEFAULT_SCHEMATIC, workdir=None):
     if broken:
         raise KicadError(f"{schematic}: no simulation model for {', '.join(broken)} "
                          "(give the symbol Sim.Device/Sim.Library/Sim.Name fields)")
+    labels = board_labels(parts)
+    for line in lines:          # name each op-amp half after the net it drives
+        words = line.split()
+        if len(words) >= 10 and words[0][0] in "Xx" and words[9].upper() == "ISL28208":
+            ref = words[0][1:]
+            labels[f"x{ref.lower()}.xa"] = f"{ref}A (drives {words[1]})"
+            labels[f"x{ref.lower()}.xb"] = f"{ref}B (drives {words[7]})"
     nodes = {"vcc": SUPPLY_NET, "vref": "vref", "p_hat": "p_hat", "q_hat": "q_hat", "cm": "cm"}
     for ch in CHANNELS:
         nodes[f"pd_{ch}"] = f"pd_{ch}"
@@ -232,7 +239,7 @@ def board_chain4(schematic=DEFAULT_SCHEMATIC, workdir=None):
     except ValueError:
         source = str(schematic)
     return Chain("KiCad schematic, 4 photodiodes", "\n".join(lines) + "\n", values, CHANNELS, nodes,
-                 True, source, board_elements(parts), board_labels(parts),
+                 True, source, board_elements(parts), labels,
                  {p.role[3:].lower(): "x" + p.ref.lower() for p in parts if p.role.startswith("PD_")})
 
 

@@ -26,7 +26,7 @@ def group_of(device, labels):
     names (Chain.labels); the longest matching prefix wins.
     """
     parts = device.split(".")
-    path = parts[1:]                         # drop the element letter
+    path = parts[1:] if len(parts) > 1 else parts   # r.xbpf.rs -> xbpf.rs; a top-level r6 stays
     where = device
     for n in range(len(path), 0, -1):
         key = ".".join(path[:n])
