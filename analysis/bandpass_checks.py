@@ -16,7 +16,7 @@ from .chain import LIGHT_NODES
 from .checks import bound_check, relative_check
 from .device_isl28208 import params as opamp_params
 from .fitting import fit_bandpass
-from .ngspice import Analysis, run_deck
+from .ngspice import Analysis, run_deck, vector
 
 __all__ = ["W_START", "W_STOP", "POINTS_PER_DECADE", "BandPassMeasurement", "ac_command", "stage_deck", "measure_stage",
            "measure_in_chain", "predicted_loop_error", "checks"]
@@ -66,8 +66,7 @@ def measure_in_chain(chain, channel="fwd"):
     deck = f"* {chain.name}: band-pass {channel}\n" + chain.text + "\n".join(lines)
     pd, out = chain.node(f"pd_{channel}"), chain.node(f"bp_{channel}")
     ac, = run_deck(deck, [Analysis(ac_command(), [f"v({out})", f"v({pd})"])], name="bandpass_chain")
-    keys = [k for k in ac if k not in ("frequency", "scale")]
-    h = ac[keys[0]] / ac[keys[1]]
+    h = vector(ac, f"v({out})") / vector(ac, f"v({pd})")
     return BandPassMeasurement(2 * np.pi * ac["frequency"], h, bp.BandPass.from_values(chain.values),
                                f"{chain.source}, channel {channel}")
 

@@ -19,7 +19,7 @@ from .chain import LIGHT_NODES
 from .checks import absolute_check, bound_check, relative_check
 from .device_isl28208 import params as opamp_params
 from .libparams import subckt_params
-from .ngspice import Analysis, run_deck
+from .ngspice import Analysis, run_deck, vector
 
 __all__ = ["roll_amp", "pitch_amp", "pitch_inv", "measure_diffamp", "diffamp_checks",
            "measure_estimator_dc", "measure_chain_matrices", "matrix_checks", "M23_DISSERTATION",
@@ -112,8 +112,7 @@ def measure_chain_matrices(chain, omega=E2E_OMEGA):
         prelude = [f"alter VL{j} acmag={1 if j == k else 0}" for j in range(len(lights))]
         analyses.append(Analysis(f"ac lin 1 {f_hz:.10g} {f_hz:.10g}", vectors, prelude=prelude))
     runs = run_deck(deck, analyses, name="superposition")
-    cols = [[r[v.lower().replace('"', '')][0] if v.lower().replace('"', '') in r else r[v.lower()][0]
-             for v in vectors] for r in runs]
+    cols = [[vector(r, v)[0] for v in vectors] for r in runs]
     table = np.array(cols).T                     # rows: vectors, columns: excitation
     t = table[:len(outs)]
     b = table[len(outs):]

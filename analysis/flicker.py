@@ -10,7 +10,7 @@ import numpy as np
 
 from .chain import LIGHT_NODES
 from .conditions import DEFAULT
-from .ngspice import Analysis, run_deck
+from .ngspice import Analysis, run_deck, vector
 
 __all__ = ["CASES", "measure"]
 
@@ -36,6 +36,6 @@ def measure(chain, freqs_hz=(100.0, 120.0), conditions=DEFAULT, cases=CASES):
     runs = run_deck(deck, analyses, name="flicker")
     result = {}
     for key, run in zip(keys, runs):
-        result[key] = {o: float(np.abs(run[v.lower().replace('"', '')][0])) for o, v in zip(outs, vectors)}
+        result[key] = {o: float(np.abs(vector(run, v)[0])) for o, v in zip(outs, vectors)}
     # outputs are read about vref (the reference ripples a little with the load currents)
     return {"amplitudes": result, "ripple_uw": amp, "outputs": outs}

@@ -16,7 +16,7 @@ from .errors import SimulationError
 from .rawfile import read_raw
 from .tools import find_tool
 
-__all__ = ["Analysis", "ngspice_path", "ngspice_version", "run_deck"]
+__all__ = ["Analysis", "ngspice_path", "ngspice_version", "run_deck", "vector_key", "vector"]
 
 INSTALL_HINT = ("run `make setup` (Debian 12: apt-get install -t bookworm-backports "
                 "ngspice libngspice0-dev; Debian 13: apt-get install ngspice libngspice0-dev)")
@@ -38,6 +38,20 @@ class Analysis:
     plot: str = ""
     label: str = ""
     prelude: list = field(default_factory=list)
+
+
+def vector_key(expr):
+    """The name ngspice gives the vector of ``expr`` in a raw file or a print:
+    lower case, without the quotes that protect node names such as ``"/sheet/net"``."""
+    return expr.lower().replace('"', "")
+
+
+def vector(result, expr):
+    """The array of ``expr`` (``v(p_hat)``, ``v("/x/out",vref)``) in one analysis' result."""
+    key = vector_key(expr)
+    if key in result:
+        return result[key]
+    raise SimulationError(f"ngspice result has no vector {expr}; it has {', '.join(sorted(result))}")
 
 
 def ngspice_path():

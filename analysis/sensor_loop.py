@@ -53,7 +53,7 @@ from bioflight.models.motion import axis_rotation
 
 from .chain import LIGHT_NODES, stage_chain4
 from .conditions import DEFAULT as CONDITIONS
-from .ngspice import Analysis, run_deck
+from .ngspice import Analysis, run_deck, vector
 
 __all__ = ["CHANNEL_DIRECTIONS", "Viewpoint", "AxisTable", "open_position", "open_viewpoint",
            "motion_irradiance", "spice_transient", "LoopResult", "prepare_inputs", "finish_loop",
@@ -240,13 +240,6 @@ def motion_irradiance(viewpoint, motion, times, channels, method="table", step=T
     return out
 
 
-def _vector(result, name):
-    key = name.lower().replace('"', "")
-    if key in result:
-        return result[key]
-    raise KeyError(f"ngspice result has no vector {name}; it has {sorted(result)}")
-
-
 def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="sensor_loop", timeout=600):
     """Transient of ``chain`` with the light nodes driven by ``irradiance`` samples.
 
@@ -294,7 +287,7 @@ def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="s
                        name=name, keep_dir=work, timeout=timeout)[0]
     t_sim = np.asarray(run["time"]).real
     t_sim, first = np.unique(t_sim, return_index=True)
-    raw = {r: np.asarray(_vector(run, v)).real[first] for r, v in zip(roles, vectors)}
+    raw = {r: np.asarray(vector(run, v)).real[first] for r, v in zip(roles, vectors)}
     out = {"extremes": {r: (float(np.min(x)), float(np.max(x))) for r, x in raw.items()}}
     resampled = {r: CubicSpline(t_sim, x)(times) for r, x in raw.items()}
     out["p_hat"] = resampled["p_hat"] - resampled["vref"]

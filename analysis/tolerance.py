@@ -20,7 +20,7 @@ from .chain import LIGHT_NODES
 from .conditions import DEFAULT
 from .errors import SimulationError, ValueFormatError
 from .fitting import fit_bandpass
-from .ngspice import ngspice_path
+from .ngspice import ngspice_path, vector_key
 
 __all__ = ["draw", "run", "summarise", "PERCENTILES"]
 
@@ -101,7 +101,7 @@ def _parse(stdout, runs, n_lights):
             continue
         m = _PHASOR.match(line)
         if m and exc is not None:
-            per_run[run]["exc"][exc][m.group(1).replace('"', '')] = complex(float(m.group(2)), float(m.group(3)))
+            per_run[run]["exc"][exc][vector_key(m.group(1))] = complex(float(m.group(2)), float(m.group(3)))
     return per_run
 
 
@@ -126,7 +126,7 @@ def run(chain, runs=1000, seed=20150101, conditions=DEFAULT, progress=False):
         raise SimulationError("tolerance Monte Carlo: ngspice failed",
                               [ln for ln in proc.stderr.splitlines() if ln.strip()][:4])
     parsed = _parse(proc.stdout, runs, len(chain.channels))
-    name = lambda node: f"v({chain.nodes[node]})".lower()
+    name = lambda node: vector_key(f"v({chain.node(node)})")
     w_l, w_h, w_o, e_mats, cross, cm_leak = [], [], [], [], [], []
     c_unit = est.C4_UNIT
     for k, item in enumerate(parsed):
