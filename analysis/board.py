@@ -309,17 +309,19 @@ def design_rules(project=PROJECT_DIR / "ocellar.kicad_pro"):
 
 # --------------------------------------------------------------------------- outputs
 
+ERC_JSON, DRC_JSON = "ocellar_pcb-erc.json", "ocellar_pcb-drc.json"
 GERBER_LAYERS = "F.Cu,B.Cu,F.Paste,B.Paste,F.SilkS,B.SilkS,F.Mask,B.Mask,Edge.Cuts"
 BOM_FIELDS = "Reference,Value,Footprint,Spec,${QUANTITY}"
 BOM_LABELS = "References,Value,Footprint,Specification,Quantity"
 
 
-def outputs(out_dir=BUILD_DIR / "ocellar_pcb", project_dir=PROJECT_DIR, render=True):
+def outputs(out_dir=BUILD_DIR / "ocellar_pcb", project_dir=PROJECT_DIR, render=True, checks=True):
     """Write the manufacturing and documentation files; returns {name: path}.
 
     Gerbers + Excellon drill (and a zip of both for ordering), BOM (CSV), pick-and-
     place positions (CSV), schematic PDF and per-sheet SVG, board SVG (top and
-    bottom), 3D renders (PNG), ERC and DRC reports (JSON).
+    bottom), 3D renders (PNG), ERC and DRC reports (JSON; ``checks=False`` leaves them to
+    the caller, as the report does, whose board step runs ERC and DRC anyway).
     """
     out = Path(out_dir).resolve()
     project_dir = Path(project_dir).resolve()
@@ -365,10 +367,11 @@ def outputs(out_dir=BUILD_DIR / "ocellar_pcb", project_dir=PROJECT_DIR, render=T
         run_kicad_cli(["pcb", "render", "-o", files["render_iso_png"], "--side", "top", "--width", "1600",
                        "--height", "1000", "--background", "opaque", "--rotate", "-40,0,30",
                        "--perspective", "--zoom", "0.9", pcb], "3D render")
-    files["erc_json"] = out / "ocellar_pcb-erc.json"
-    run_erc(sch, files["erc_json"])
-    files["drc_json"] = out / "ocellar_pcb-drc.json"
-    run_drc(pcb, files["drc_json"])
+    if checks:
+        files["erc_json"] = out / ERC_JSON
+        run_erc(sch, files["erc_json"])
+        files["drc_json"] = out / DRC_JSON
+        run_drc(pcb, files["drc_json"])
     return files
 
 

@@ -4,17 +4,19 @@ parts of the board found in its exported netlist, and the chain checks (band-pas
 exported from the schematic, with the values read from the same schematic."""
 
 from . import bandpass_checks, estimator_checks
-from .board import (DEFAULT_PCB, DEFAULT_SCHEMATIC, board_chain4, board_parts, netlist_elements,
-                    read_parts)
+from .board import (DEFAULT_PCB, DEFAULT_SCHEMATIC, DRC_JSON, ERC_JSON, board_chain4, board_parts,
+                    netlist_elements, read_parts)
 from .checks import bound_check
 from .kicad import run_drc, run_erc
+from .paths import BUILD_DIR
 
 __all__ = ["board_step"]
 
 
 def _kicad_checks(summary_stage="KiCad project"):
-    erc = run_erc(DEFAULT_SCHEMATIC)
-    drc = run_drc(DEFAULT_PCB)
+    reports = BUILD_DIR / "ocellar_pcb"       # beside the manufacturing outputs
+    erc = run_erc(DEFAULT_SCHEMATIC, reports / ERC_JSON)
+    drc = run_drc(DEFAULT_PCB, reports / DRC_JSON)
     checks = [bound_check("board.erc_errors", "kicad-cli sch erc", erc["errors"], 0, "count", stage=summary_stage),
               bound_check("board.erc_warnings", "kicad-cli sch erc", erc["warnings"], 0, "count", stage=summary_stage,
                           note=f"{erc['exclusions']} excluded"),

@@ -34,7 +34,7 @@ def build_report(args):
     if not args.no_characterisation:
         extra.append(("sensor in the loop: characterisation of ch. 3.2", _characterisation))
     with ThreadPoolExecutor(max_workers=1) as pool:
-        outputs = pool.submit(board.outputs, render=not args.no_render)
+        outputs = pool.submit(board.outputs, render=not args.no_render, checks=False)
         v = run(args.values, progress=not args.quiet, extra_steps=extra, mc_runs=args.mc_runs)
         files = outputs.result()
     if "identification" in v.data:
