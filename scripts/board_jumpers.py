@@ -77,7 +77,7 @@ def candidate_sites(piece):
 
 class Obstacles:
     def __init__(self, board, net):
-        self.top, self.bottom, self.holes = [], [], []
+        self.top, self.bottom, self.holes, self.own_smd = [], [], [], []
         for p in board.GetPads():
             box = p.GetBoundingBox()
             rect = (pcbnew.ToMM(box.GetLeft()), pcbnew.ToMM(box.GetTop()),
@@ -85,6 +85,8 @@ class Obstacles:
             if p.GetDrillSize().x > 0:
                 self.holes.append((xy(p.GetPosition()), pcbnew.ToMM(p.GetDrillSize().x) / 2))
             if p.GetNetname() == net:
+                if p.GetAttribute() == pcbnew.PAD_ATTRIB_SMD:
+                    self.own_smd.append(("rect", rect))   # no via in a surface pad: it would wick solder
                 continue
             if p.IsOnLayer(pcbnew.F_Cu):
                 self.top.append(("rect", rect))
@@ -120,7 +122,7 @@ class Obstacles:
         if any(math.dist(p, c) - r - VIA_DRILL / 2 < HOLE_TO_HOLE for c, r in self.holes):
             return False
         r = VIA_D / 2 + CLEAR
-        return all(self.dist(s, p) >= r for s in self.top + self.bottom)
+        return all(self.dist(s, p) >= r for s in self.top + self.bottom + self.own_smd)
 
     def track_ok(self, a, b, own=()):
         """A bottom track from a to b clears the bottom copper of other nets and the holes
