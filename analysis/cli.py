@@ -20,7 +20,11 @@ def _report(args):
 
 def _check(args):
     from bioflight.analysis.ocellar.verification import run
-    return run(args.values, progress=not args.quiet, mc_runs=args.mc_runs), None, None
+    v = run(args.values, progress=not args.quiet, mc_runs=args.mc_runs)
+    if not args.no_accel:
+        from bioflight.analysis.accel.verification import accel_study
+        v.checks += accel_study(None if args.quiet else (lambda text: print(text, file=sys.stderr))).checks
+    return v, None, None
 
 
 def _simulate(args):
@@ -70,6 +74,50 @@ def _board_sync(args):
     return 0
 
 
+def _accel(args):
+    if args.accel_command == "simulate":
+        from bioflight.analysis.accel import simulated
+        spec = simulated.Spec(args.seed, args.duration, args.rate, args.geometry, args.excitation)
+        rec = simulated.make(spec)
+        csv, truth = simulated.write(args.out, rec, args.form, spec)
+        print(f"recording: {csv} ({len(rec.t)} rows, {rec.truth.n} axes, {rec.clipped} readings clipped)\n"
+              f"truth:     {truth}")
+        return 0
+    from bioflight.analysis.accel.calibrate import Settings, run_calibration, write_outputs
+    from bioflight.analysis.accel.recording import read_recording
+    from bioflight.analysis.accel.simulated import read_truth
+    settings = Settings(cutoff_hz=args.cutoff_hz, kappa_prior=args.kappa_prior, prior_sd=args.prior_sd,
+                        floor=args.min_excitation, mass_kg=args.mass_kg)
+    rec = read_recording(args.recording)
+    run = run_calibration(rec, settings)
+    truth = read_truth(args.truth) if args.truth else None
+    paths = write_outputs(run, args.out, truth)
+    cal = run.calibration
+    print(f"{rec.path}: {rec.form} form, {rec.samples} rows at {rec.rate_hz:.6g} Hz, {len(rec.labels)} axes; "
+          f"calibrated in {run.runtime_s:.2f} s; residual rms {cal.residual_rms.mean():.3g} LSB (mean over axes)")
+    for name, path in paths.items():
+        print(f"{name:18s} {path}")
+    return 0
+
+
+def _positive(kind):
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number ({kind}), got {text!r}") from None
+        if not value > 0:
+            raise argparse.ArgumentTypeError(f"expected a positive number ({kind}), got {text!r}")
+        return value
+    return parse
+
+
+def _cutoff(text):
+    if text.strip().lower() == "none":
+        return None
+    return _positive("Hz, or none")(text)
+
+
 def _runs(text):
     from bioflight.analysis.ocellar.robustness.tolerance import MIN_RUNS
     try:
@@ -99,6 +147,8 @@ def _parser():
                        help="a what-if study: component values and tolerances (.param lines, as `bioflight values` "
                             "writes them) for the stage netlists; the board's own checks are then left out")
         p.add_argument("--quiet", action="store_true", help="no progress lines")
+        p.add_argument("--no-accel", action="store_true",
+                       help="skip the accelerometer array (model, figs. 2.9-2.11, calibration, subsets)")
         p.add_argument("--mc-runs", type=_runs, default=1000, help="runs of the tolerance Monte Carlo (1000; "
                                                                    "at least 10)")
         if name == "report":
@@ -109,17 +159,60 @@ def _parser():
                            help="skip the sensor-in-the-loop characterisation of ch. 3.2")
             p.add_argument("--no-identification", action="store_true",
                            help="skip the Monte Carlo identification of ch. 2.1.2")
+
     p = sub.add_parser("values", help="write the schematic's component values as .param lines")
     p.add_argument("--out", type=Path, default=None, help="default build/values.inc")
     p = sub.add_parser("board-outputs", help="write the board's Gerbers, drill, BOM, positions, PDF, SVGs, renders")
     p.add_argument("--out", type=Path, default=None, help="default build/ocellar_pcb")
     sub.add_parser("board-sync", help="push the schematic's values, fields and net names to the board "
                                       "(KiCad's Update PCB from Schematic, for edits that need no layout)")
+    _accel_parser(sub)
     p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
     p.add_argument("netlist", type=Path)
     p.add_argument("--analysis", default="op", help="ngspice analysis command, default 'op'")
     p.add_argument("vectors", nargs="+", help="vectors to print, e.g. v(out)")
     return parser
+
+
+def _accel_parser(sub):
+    from bioflight.models.accel.calibration.body_states import DEFAULT_CUTOFF_HZ
+    from bioflight.models.accel.calibration.excitation import EXCITATION_FLOOR
+    from bioflight.models.accel.inertia import MASS_KG
+    acc = sub.add_parser("accel", help="the distributed accelerometer array: calibrate a recording, "
+                                       "or write a simulated one")
+    accs = acc.add_subparsers(dest="accel_command", required=True)
+    p = accs.add_parser("calibrate", help="calibrate every axis of a recording (ch. 3.3): calibration.json "
+                                          "and figures", description=
+                        "Calibrate an accelerometer array from a recording (CSV with a header row). Mocap form: "
+                        "t, x, y, z (m, world north-east-down), qw, qx, qy, qz (body front-right-down to "
+                        "world, scalar first), z01 ... zNN (LSB). States form: t, ax, ay, az, p, q, r, pdot, "
+                        "qdot, rdot, gx, gy, gz (body frame, SI), z01 ... zNN. Writes calibration.json (gain, "
+                        "bias, azimuth, elevation and position of every axis with standard deviations, M and "
+                        "E M) and figures into --out.")
+    p.add_argument("recording", type=Path, help="the recording (CSV)")
+    p.add_argument("--out", type=Path, required=True, help="folder for calibration.json and the figures")
+    p.add_argument("--cutoff-hz", type=_cutoff, default=DEFAULT_CUTOFF_HZ,
+                   help=f"smoothing cutoff for poses and readings (default {DEFAULT_CUTOFF_HZ:g} Hz; at least "
+                        "twice the highest motion frequency; 'none' for a states recording taken as given)")
+    p.add_argument("--kappa-prior", type=_positive("LSB per m/s^2"), default=None,
+                   help="a prior gain for every axis, e.g. 13.05 for an ADXL345 at +-4 g (default: none, "
+                        "the gain comes from the data)")
+    p.add_argument("--prior-sd", type=_positive("relative"), default=0.05,
+                   help="relative sd of the prior gain (default 0.05)")
+    p.add_argument("--min-excitation", type=_positive("m/s^2"), default=EXCITATION_FLOOR,
+                   help=f"least variation of every state at the reading (default {EXCITATION_FLOOR:g} m/s^2)")
+    p.add_argument("--mass-kg", type=_positive("kg"), default=MASS_KG,
+                   help=f"vehicle mass for E (2.31) (default {MASS_KG:g} kg, an assumption; the inertia is (2.32))")
+    p.add_argument("--truth", type=Path, default=None, help="truth JSON of a simulated recording, drawn in the "
+                                                            "position figure")
+    p = accs.add_parser("simulate", help="write a simulated recording with known truth")
+    p.add_argument("out", type=Path, help="CSV to write (the truth goes beside it as .truth.json)")
+    p.add_argument("--form", choices=("mocap", "states"), default="mocap")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--duration", type=_positive("s"), default=60.0)
+    p.add_argument("--rate", type=_positive("Hz"), default=200.0)
+    p.add_argument("--geometry", choices=("quadrotor", "second"), default="quadrotor")
+    p.add_argument("--excitation", choices=("hand", "slow-wide", "roll-only"), default="hand")
 
 
 def main(argv=None):
@@ -133,6 +226,8 @@ def main(argv=None):
             return _board_outputs(args)
         if args.command == "board-sync":
             return _board_sync(args)
+        if args.command == "accel":
+            return _accel(args)
         v, html_path, json_path = (_report if args.command == "report" else _check)(args)
     except BioflightError as exc:
         print(f"bioflight: error: {exc}", file=sys.stderr)

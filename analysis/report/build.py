@@ -17,6 +17,7 @@ from concurrent.futures import ThreadPoolExecutor
 from importlib import metadata
 from pathlib import Path
 
+from bioflight.analysis.accel.verification import accel_study
 from bioflight.analysis.kicad import outputs as kicad_outputs
 from bioflight.analysis.ocellar.board import PROJECT
 from bioflight.analysis.ocellar.characterisation.study import characterise
@@ -25,6 +26,7 @@ from bioflight.analysis.ocellar.identification.study import run_study
 from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.devices.isl28208 import params as opamp_params
+from bioflight.analysis.report.accel import sections as accel_sections
 from bioflight.analysis.report.document import Document, check_writable, mark_stale
 from bioflight.analysis.report.ocellar import chain as chain_sections
 from bioflight.analysis.report.ocellar import robustness as robustness_sections
@@ -96,6 +98,14 @@ def _build(args, out):
             v.checks += result.checks
             found["characterisation"] = result
         extra.append(("sensor in the loop: characterisation of ch. 3.2", characterisation))
+    if not getattr(args, "no_accel", False):
+        def accelerometers(v, ctx):
+            say = (lambda text: print(text, file=sys.stderr, flush=True)) if ctx["progress"] else None
+            result = accel_study(say)
+            v.checks += result.checks
+            found["accel"] = result
+        extra.append(("accelerometer array: model, figs. 2.9-2.11, calibration, subsets (ch. 2.2, 3.3, 3.4)",
+                      accelerometers))
     with ThreadPoolExecutor(max_workers=1) as pool:
         board_files = None if what_if else pool.submit(kicad_outputs.outputs, PROJECT, render=not args.no_render,
                                                        checks=False)
@@ -107,7 +117,8 @@ def _build(args, out):
         vf = v.data["values_file"]
         sens = [("GBW", bandpass_error_vs("GBW", [0.1e6, 0.2e6, 0.4e6, 1e6, 3e6], vf), opamp_params()["GBW"], "Hz"),
                 ("AOL", bandpass_error_vs("AOL", [1e4, 1e5, 1e6, 1e7], vf), opamp_params()["AOL"], "V/V")]
-    doc = Document("Ocellar rate sensor: SPICE against the dissertation's equations", v.checks, tool_versions(),
+    doc = Document("Insect-inspired flight sensors: SPICE, KiCad and the models against the dissertation", v.checks,
+                   tool_versions(),
                    intro=_intro(v))
     _sections(doc, v, files, sens, found)
     return doc.write(out), v
@@ -128,6 +139,7 @@ def _intro(v):
 
 def _sections(doc, v, files, sens, found):
     op = opamp_params()
+    doc.part("Part I. The ocellar rate sensor (ch. 2.1, 3.1, 3.2)")
     doc.add("Device models", chain_sections.devices_section(v), "devices")
     doc.add("Band-pass stage (3.3), (3.4), in every place it is simulated", chain_sections.bandpass_section(v),
             "bandpass")
@@ -150,5 +162,20 @@ def _sections(doc, v, files, sens, found):
     if "characterisation" in found:
         doc.add("Open-loop characterisation against a gyro (ch. 3.2, figs. 3.8-3.14)",
                 characterisation_html(found["characterisation"]), "characterisation")
+    if "accel" in found:
+        acc = found["accel"]
+        doc.part("Part II. The distributed accelerometer array (ch. 2.2, 3.3, 3.4)")
+        doc.add("The array model, its estimator and the Cramer-Rao bound (2.26)-(2.51)",
+                accel_sections.model_section(acc), "accel-model")
+        doc.add("Estimate error against axes, SNR and position error (figs. 2.9-2.11)",
+                accel_sections.study_section(acc), "accel-study")
+        doc.add("Calibration from a recording (ch. 3.3, figs. 3.17-3.19)", accel_sections.calibration_section(acc),
+                "accel-calibration")
+        doc.add("Random subsets of the calibrated axes (3.17), (3.18), fig. 3.20", accel_sections.subset_section(acc),
+                "accel-subsets")
+    doc.part("")
     timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
+    if "accel" in found:
+        timing += "".join(f"<tr><td class=l>&nbsp;&nbsp;{k}</td><td>{t:.2f} s</td></tr>"
+                          for k, t in found["accel"].timings.items())
     doc.add("Timing", f"<table>{timing}</table>", "timing")

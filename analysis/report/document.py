@@ -36,11 +36,16 @@ class Document:
     versions: dict
     intro: str = ""
     sections: list = field(default_factory=list)
+    current_part: str = ""
+
+    def part(self, title):
+        """Start a part (a subsystem): the sections added after it are listed under it."""
+        self.current_part = title
 
     def add(self, title, body, anchor=None):
         """Append a section; it is numbered in the order added. Returns its anchor."""
         anchor = anchor or f"s{len(self.sections) + 1}"
-        self.sections.append((anchor, title, body))
+        self.sections.append((anchor, title, body, self.current_part))
         return anchor
 
     # ------------------------------------------------------------------ summary
@@ -94,8 +99,16 @@ class Document:
 
     # ------------------------------------------------------------------ page
     def html(self, stamp):
-        toc = "".join(f'<li><a href="#{a}">{esc(t)}</a></li>' for a, t, _ in self.sections)
-        body = "".join(f'<h2 id="{a}">{k}. {esc(t)}</h2>\n{b}\n' for k, (a, t, b) in enumerate(self.sections, 1))
+        toc, body, part = [], [], None
+        for k, (a, t, b, p) in enumerate(self.sections, 1):
+            if p != part and p:
+                slug = "part-" + "".join(ch if ch.isalnum() else "-" for ch in p.lower())
+                toc.append(f'<li class=part><a href="#{slug}"><b>{esc(p)}</b></a></li>')
+                body.append(f'<h1 class=part id="{slug}">{esc(p)}</h1>\n')
+            part = p
+            toc.append(f'<li><a href="#{a}">{esc(t)}</a></li>')
+            body.append(f'<h2 id="{a}">{k}. {esc(t)}</h2>\n{b}\n')
+        toc, body = "".join(toc), "".join(body)
         versions = "".join(f"<tr><td class=l>{esc(k)}</td><td class=l>{esc(v)}</td></tr>"
                            for k, v in self.versions.items())
         return f"""<!doctype html><html><head><meta charset="utf-8"><title>{esc(self.title)}</title>

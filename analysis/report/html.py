@@ -29,7 +29,8 @@ img.inline{max-width:100%;cursor:zoom-in}code{background:#f5f5f5;padding:0 3px}.
 td.note{min-width:22em;font-size:12px}td.l:first-child{word-break:break-word}
 nav.toc ol{columns:2;font-size:14px}#lightbox{display:none;position:fixed;inset:0;background:rgba(0,0,0,.85);
 overflow:auto;z-index:10;cursor:zoom-out}#lightbox img{display:block;margin:2em auto;max-width:none;background:#fff}
-details{margin:.5em 0}summary{cursor:pointer}"""
+details{margin:.5em 0}summary{cursor:pointer}h1.part{border-top:3px solid #444;padding-top:.5em;margin-top:2em}
+li.part{list-style:none;margin-top:.4em}"""
 
 # a click on a figure shows it at its natural size on top of the page; another click closes it
 SCRIPT = """<div id="lightbox" onclick="this.style.display='none'"><img alt="full size"></div>
@@ -150,12 +151,13 @@ def channel_table(columns, checks):
                 cells.append("<td>—</td>")
                 continue
             first = first or c
-            shown = f"{fmt(c.measured)} {'&lt;' if c.kind == 'bound' else '/'} {_expected_cell(c) if c.kind == 'bound' else fmt(c.expected)}"
+            shown = (f"{fmt(c.measured)} {_expected_cell(c)}" if c.kind in ("bound", "floor")
+                     else f"{fmt(c.measured)} / {fmt(c.expected)}")
             extra = f" · {agreement_cell(c)}" if c.dissertation is not None else ""
             cells.append(f"<td>{shown} {verdict(c.passed)}{extra}</td>")
         rows.append(f"<tr><td class=l>{esc(q)}</td><td class=l>{esc(first.ref)}</td><td>{esc(first.unit)}</td>"
                     f"<td>{fmt(first.dissertation)}</td>{''.join(cells)}</tr>")
-    note = ("<p class=note>Each cell: measured / expected (for a bound: measured &lt; limit) and the verdict; "
+    note = ("<p class=note>Each cell: measured / expected (for a bound: measured and its limit) and the verdict; "
             "where the dissertation gives the quantity, whether the result agrees with it.</p>")
     return "\n".join(rows) + "</table>" + note
 

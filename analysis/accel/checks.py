@@ -1,0 +1,191 @@
+"""Check records of the accelerometer array: each compares a result with an expectation
+reached by another route, and states the dissertation's number or claim beside it.
+
+Families (names as in checks.json):
+
+* ``accel.point_matrix``, ``accel.E_matrix``, ``accel.E_2_34``, ``accel.io_2_33``,
+  ``accel.iyy_2_33``, ``accel.adxl345_scale`` -- the model against cross products,
+  Newton-Euler and the printed numbers;
+* ``accel.crb.<state>`` (2.50) -- sigma_e on white noise against the Cramer-Rao bound;
+* ``accel.fig2_10.*``, ``accel.fig2_11.*`` -- the study, and the text's three claims;
+* ``accel.calibration.<case>.*`` -- the calibration against the truth of a simulated recording;
+* ``accel.subsets.*`` (3.18) -- sigma_e of random subsets against the prediction, and the fit.
+"""
+
+import math
+
+import numpy as np
+
+from bioflight.analysis.accel import studies
+from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check, versus_text
+from bioflight.models.accel import inertia as mass_properties
+from bioflight.models.accel.geometry import ADXL345_KAPPA
+from bioflight.models.accel.kinematics import G0, STATES, point_acceleration, point_matrix, state_vector
+
+__all__ = ["model_checks", "crb_checks", "noise_checks", "position_checks", "calibration_checks", "subset_checks",
+           "LIMITS", "CRB_TOLERANCE", "SUBSET_TOLERANCE"]
+
+#: The issue's limits for the calibration against the truth.
+LIMITS = {"position_rms_mm": 3.0, "orientation_max_deg": 1.0, "gain_max_pct": 3.0, "bias_max_lsb": 10.0}
+#: sigma_e of the estimator against the bound (the issue's 2 %; the Monte Carlo's own relative
+#: standard error is 1/sqrt(2 K), 0.16 % at K = 200 000).
+CRB_TOLERANCE = 0.02
+#: Subset sigma_e against the noise prediction: the calibration's own parameter errors add to
+#: the reading noise (about 1 % here), the mean over 500 subsets has a few tenths of a percent.
+SUBSET_TOLERANCE = 0.05
+
+
+def _nearest(values, target):
+    return int(np.argmin(np.abs(np.asarray(values, dtype=float) - target)))
+
+
+def model_checks(seed=11):
+    rng = np.random.default_rng(seed)
+    a, w, al, r = (rng.normal(size=(1000, 3)) for _ in range(4))
+    x = state_vector(a, w, al)
+    h_err = np.abs(np.einsum("kij,kj->ki", point_matrix(r), x) - point_acceleration(a, w, al, r)).max()
+    inertia = mass_properties.INERTIA_2_32
+    e = mass_properties.force_torque_matrix(2.0, inertia)
+    direct = mass_properties.force_torque(2.0, inertia, a, w, al)
+    e_err = np.abs(x @ e.T - direct).max() / np.abs(direct).max()
+    io = mass_properties.IO_2_33
+    e34 = mass_properties.force_torque_matrix(1.0, mass_properties.inertia_2_33())
+    printed = np.zeros((6, 12))                       # (2.34) as printed, with m = 1
+    printed[:3, :3] = np.eye(3)
+    printed[3, 3], printed[3, 11] = io, -0.27 * io
+    printed[4, 4] = 1.27 * io
+    printed[5, 5], printed[5, 9] = io, 0.27 * io
+    io_cad = 0.5 * (inertia[0, 0] + inertia[2, 2])
+    scale = 2 ** 10 / (8 * G0)                        # 10 bit over +-4 g, LSB per m/s^2
+    return [
+        bound_check("accel.point_matrix", "(2.41)/(2.42)", h_err, 1e-12, "m/s^2",
+                    note="H_i x against a + alpha x r + omega x (omega x r) for 1000 random draws; largest difference"),
+        bound_check("accel.E_matrix", "(2.29)-(2.31)", e_err, 1e-12, "relative",
+                    note="E x against m a and I alpha + omega x I omega with the tensor (2.32); E is derived from "
+                         "the tensor, and its pattern is that of (2.31)"),
+        bound_check("accel.E_2_34", "(2.33)/(2.34)", np.abs(e34 - printed).max() / io, 1e-12, "of Io",
+                    **versus_text("(2.34): -0.27 Io at (tau_x, qr), 0.27 Io at (tau_z, pq)", agreement="agrees"),
+                    note="E derived from diag(Io, 1.27 Io, Io) against the printed (2.34)"),
+        relative_check("accel.io_2_33", "(2.32)/(2.33)", io_cad, io, 0.001, "kg m^2",
+                       **versus_text(2985.0, io_cad, explained_by="io-units"),
+                       note="mean of Ixx and Izz of (2.32) against Io; the text prints Io ~ 2985 kg m^2"),
+        relative_check("accel.iyy_2_33", "(2.32)/(2.33)", inertia[1, 1] / io_cad, 1.27, 0.005, "",
+                       **versus_text(1.27, inertia[1, 1] / io_cad), note="Iyy / Io"),
+        relative_check("accel.adxl345_scale", "ch. 3.3, (3.15)", scale, ADXL345_KAPPA, 1e-9, "LSB per m/s^2",
+                       **versus_text("13.05 LSB/m/s^2 (256 LSB/g)", agreement="differs", explained_by="adxl345-scale"),
+                       note=f"1024 LSB over 8 g = {scale * G0:.0f} LSB/g = {scale:.3f} LSB per m/s^2: the text's 13.05 "
+                            "agrees, its 256 LSB/g (26.1 per m/s^2) does not"),
+    ]
+
+
+def crb_checks(study):
+    out = []
+    for k, name in enumerate(STATES):
+        out.append(relative_check(f"accel.crb.{name}", "(2.50)", study["sigma_e"][k], study["crb"][k], CRB_TOLERANCE,
+                                  "state units",
+                                  note=f"sigma_e (2.54) of the 24-axis array, {study['samples']} samples of white "
+                                       f"noise at SNR {study['snr']:g}, against sqrt of the bound (C^T C)^-1 s^2"))
+    return out
+
+
+def noise_checks(grid, state=3):
+    se = 1 / math.sqrt(2 * grid.samples * grid.n_geometries)
+    worst = float(np.abs(grid.ratio - 1).max())
+    at_n, at_snr = _nearest(grid.ns, 34), _nearest(grid.values, 4.0)
+    level = float(grid.sigma_e[at_n, at_snr, state])
+    sim, _ = studies.contour_steepening(grid.sigma_e[..., state], grid.ns, grid.values, level)
+    bound, _ = studies.contour_steepening(grid.crb_sd[..., state], grid.ns, grid.values, level)
+    return [
+        bound_check("accel.fig2_10.vs_crb", "fig. 2.10, (2.54)", worst, 5 * se, "relative",
+                    note=f"largest |sigma_e / CRB - 1| over {grid.sigma_e.size} cells and states, each the mean of "
+                         f"{grid.n_geometries} geometries x {grid.samples} samples (5 standard errors allowed)"),
+        relative_check("accel.fig2_10.contours_steepen", "fig. 2.10(b)", sim, bound, 0.05, "",
+                       **versus_text("contours steeper at low SNR: axes must be added at an even greater rate",
+                                     agreement="agrees" if sim > 1 else "differs", explained_by="contours"),
+                       note=f"|dn/dSNR| along the pdot contour through (n {grid.ns[at_n]}, SNR {grid.values[at_snr]:g}), "
+                            "at its low-SNR end over its high-SNR end (> 1 means the claim holds), simulated against "
+                            "the bound's own contour"),
+    ]
+
+
+def position_checks(grid, predicted, exact, state=3):
+    se = 1 / math.sqrt(2 * grid.samples * grid.n_geometries)
+    zero = float(grid.ratio[:, 0, :].mean())
+    sel = (grid.values > 0) & (grid.values <= 0.1)
+    first = float(np.median(grid.sigma_e[:, sel, :] / predicted[:, sel, :]))
+    eps = grid.values
+    fit = eps >= 0.02
+    r2_sim = float(np.median([studies.line_fit(eps[fit], grid.sigma_e[i, fit, state])[2] for i in range(len(grid.ns))]))
+    r2_pred = float(np.median([studies.line_fit(eps[fit], exact[i, fit, state])[2] for i in range(len(grid.ns))]))
+    low = (eps > 0) & (eps <= 0.1)
+    picks = (_nearest(grid.ns, 18), len(grid.ns) - 1)
+    slope = [studies.line_fit(eps[low], grid.sigma_e[i, low, state])[0] for i in picks]
+    slope_p = [studies.line_fit(eps[low], exact[i, low, state])[0] for i in picks]
+    worst = float(np.abs(grid.sigma_e / exact - 1).max())
+    return [
+        relative_check("accel.fig2_11.zero_error_vs_crb", "fig. 2.11, (2.54)", zero, 1.0, 5 * se, "",
+                       note="sigma_e / CRB at eps_r = 0 (SNR 50), mean over n and states"),
+        relative_check("accel.fig2_11.first_order", "fig. 2.11, (2.52)", first, 1.0, 0.05, "",
+                       note="median of sigma_e over its first-order prediction sqrt(CRB^2 + |M dC x|^2), "
+                            "0 < eps_r <= 0.1"),
+        bound_check("accel.fig2_11.vs_decomposition", "fig. 2.11, (2.52)", worst, 5 * se, "relative",
+                    note="largest |sigma_e / prediction - 1| over every cell and state; the prediction is the exact "
+                         "split of the error into M~ dC x and the noise term, evaluated without drawing noise"),
+        relative_check("accel.fig2_11.linearity", "fig. 2.11, (2.55)", r2_sim, r2_pred, 0.02, "R^2",
+                       **versus_text("sigma_e linear in eps_r", agreement="agrees" if r2_sim >= 0.98 else "differs",
+                                     explained_by="position-error"),
+                       note="median over n of the R^2 of a line through sigma_e(eps_r), eps_r 0.02-0.2 (pdot), "
+                            "simulated against the decomposition's; the claim holds for R^2 >= 0.98"),
+        relative_check("accel.fig2_11.more_axes", "fig. 2.11", slope[1] / slope[0], slope_p[1] / slope_p[0], 0.02, "",
+                       **versus_text("more sensors reduce the effect of position error",
+                                     agreement="agrees" if slope[1] < slope[0] else "differs",
+                                     explained_by="position-error"),
+                       note=f"slope of sigma_e(eps_r) over 0 < eps_r <= 0.1 at n = {grid.ns[picks[1]]} over that at "
+                            f"n = {grid.ns[picks[0]]}, simulated against the decomposition (< 1 means the claim "
+                            "holds)"),
+    ]
+
+
+def case_measures(case):
+    e = case.errors
+    return {"position_rms_mm": 1e3 * e["position_rms_m"], "orientation_max_deg": float(np.degrees(e["orientation"].max())),
+            "gain_max_pct": float(100 * np.abs(e["gain"]).max()), "bias_max_lsb": float(np.abs(e["bias"]).max())}
+
+
+def calibration_checks(cases):
+    out = []
+    units = {"position_rms_mm": "mm", "orientation_max_deg": "deg", "gain_max_pct": "%", "bias_max_lsb": "LSB"}
+    for name, case in cases.items():
+        s = case.spec
+        where = (f"{s.duration_s:g} s at {s.rate_hz:g} Hz, geometry {s.geometry}, excitation {s.excitation}, "
+                 f"seed {s.seed}")
+        for key, value in case_measures(case).items():
+            out.append(bound_check(f"accel.calibration.{name}.{key}", "ch. 3.3, (3.8)-(3.16)", value, LIMITS[key],
+                                   units[key], note=f"against the truth of the simulated recording ({where})"))
+        z = np.sqrt(np.nanmean(case.z_scores ** 2))
+        out.append(absolute_check(f"accel.calibration.{name}.sd_consistency", "ch. 3.3", z, 1.0, 1.0, "",
+                                  note="rms of (estimate - truth) / sd over every parameter (azimuth of vertical "
+                                       "axes left out): 1 when the stated sds are honest; 0-2 accepted"))
+    return out
+
+
+def subset_checks(study, expected_fit):
+    out = []
+    for n, m, p in zip(study.ns, study.mean_truth, study.crb_mean):
+        out.append(relative_check(f"accel.subsets.n{n}", "(3.17)/(3.18)", m, p, SUBSET_TOLERANCE, "rad/s^2",
+                                  note=f"mean sigma_e of pdot over {study.subsets} random subsets of {n} calibrated "
+                                       "axes, against the true pdot, beside the bound for the filtered reading "
+                                       f"noise ({study.noise_lsb:.3f} LSB) and each subset's calibrated C"))
+    a_exp, c_exp, a_ci, c_ci = expected_fit
+    # both fits' 95 % intervals, plus the prediction's own allowance (SUBSET_TOLERANCE, as per n)
+    tol_a = math.hypot(study.a_ci, a_ci) + SUBSET_TOLERANCE * abs(a_exp)
+    tol_c = math.hypot(study.c_ci, c_ci) + SUBSET_TOLERANCE * abs(c_exp)
+    out.append(absolute_check("accel.subsets.fit_a", "(3.18)", study.a, a_exp, tol_a, "rad/s^2",
+                              **versus_text(1.0, study.a, rel=0.2, explained_by="subset-fit"),
+                              note="a of a/(n-11)^2 + c fitted to the means against the motion capture's pdot, "
+                                   "against the same fit of the prediction (bound in quadrature with the motion "
+                                   "capture's own pdot noise); tolerance both 95 % intervals and 5 % of the prediction"))
+    out.append(absolute_check("accel.subsets.fit_c", "(3.18)", study.c, c_exp, tol_c, "rad/s^2",
+                              **versus_text(0.014, study.c, rel=0.2, explained_by="subset-fit"),
+                              note="c of the same fit: the floor, set by the reference pdot's own noise"))
+    return out

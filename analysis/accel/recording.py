@@ -1,0 +1,223 @@
+"""Recordings as a lab has them: CSV with a header row, in one of two forms.
+
+* ``mocap``: ``t`` (s), ``x, y, z`` (m, world north-east-down), ``qw, qx, qy, qz`` (unit
+  quaternion, scalar first, body front-right-down to world), then ``z01 ... zNN`` (LSB);
+* ``states``: ``t, ax, ay, az`` (m/s^2, kinematic acceleration of the reference point in the
+  body), ``p, q, r`` (rad/s), ``pdot, qdot, rdot`` (rad/s^2), ``gx, gy, gz`` (gravity in the
+  body, m/s^2), then ``z01 ... zNN``.
+
+The file is read twice: once to count the rows, once to fill a float32 array of exactly that
+size (time in float64), a chunk of rows at a time, so an hour at 1 kHz needs about as much
+memory as the file holds text. Every problem is a :class:`RecordingError` of one line that
+names the file, the line or column and what was expected.
+"""
+
+import re
+from dataclasses import dataclass
+from itertools import islice
+from pathlib import Path
+
+import numpy as np
+
+from bioflight.analysis.tools.errors import BioflightError
+
+__all__ = ["RecordingError", "Recording", "read_recording", "write_recording", "FORMS", "MIN_AXES",
+           "QUATERNION_TOLERANCE", "SAMPLING_TOLERANCE"]
+
+FORMS = {"mocap": ("t", "x", "y", "z", "qw", "qx", "qy", "qz"),
+         "states": ("t", "ax", "ay", "az", "p", "q", "r", "pdot", "qdot", "rdot", "gx", "gy", "gz")}
+#: Fewer axes than states leave C (n x 12) without an inverse (2.50).
+MIN_AXES = 12
+#: A quaternion whose norm is further than this from 1 is refused.
+QUATERNION_TOLERANCE = 0.01
+#: Largest relative deviation of a sampling interval from the median one.
+SAMPLING_TOLERANCE = 0.05
+_AXIS = re.compile(r"^z\d{2,}$")
+_CHUNK = 16384
+
+
+class RecordingError(BioflightError):
+    """A recording that cannot be used, with where and why."""
+
+
+@dataclass
+class Recording:
+    path: Path
+    form: str
+    t: np.ndarray            # (K,) float64
+    columns: dict            # name -> (K,) float32 view, for the form's columns after t
+    readings: np.ndarray     # (K, n) float32
+    labels: tuple            # axis column names
+
+    @property
+    def rate_hz(self):
+        return float(1.0 / np.median(np.diff(self.t)))
+
+    @property
+    def samples(self):
+        return len(self.t)
+
+    def block(self, *names):
+        """Columns stacked as (K, len(names)) float64."""
+        return np.column_stack([self.columns[n].astype(float) for n in names])
+
+
+def _form_of(path, names):
+    for form, expected in FORMS.items():
+        if tuple(names[:len(expected)]) == expected:
+            return form
+    # the closer form decides what to say
+    form, expected = max(FORMS.items(), key=lambda kv: len(set(kv[1]) & set(names)))
+    missing = [c for c in expected if c not in names]
+    if missing:
+        raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}; a {form} recording starts with "
+                             f"{', '.join(expected)}, then z01 ... zNN")
+    raise RecordingError(f"{path}: the {form} columns must come first, in the order {', '.join(expected)} "
+                         f"(found {', '.join(names[:len(expected)])})")
+
+
+def _header(path, first):
+    names = [n.strip() for n in first.rstrip("\r\n").split(",")]
+    if not any(names):
+        raise RecordingError(f"{path}: the first line is empty; expected a header row of column names")
+    form = _form_of(path, names)
+    fixed = FORMS[form]
+    axes = names[len(fixed):]
+    for k, name in enumerate(axes, len(fixed) + 1):
+        if not _AXIS.match(name):
+            raise RecordingError(f"{path}: column {k} is named {name!r}; after the {form} columns every column "
+                                 "must be an accelerometer axis named z01, z02, ...")
+    seen = set()
+    for name in names:
+        if name in seen:
+            raise RecordingError(f"{path}: column {name!r} appears twice in the header")
+        seen.add(name)
+    if len(axes) < MIN_AXES:
+        raise RecordingError(f"{path}: {len(axes)} accelerometer axis column(s); the 12 states of (2.30) need at "
+                             f"least {MIN_AXES}")
+    return form, names
+
+
+def _count_rows(path):
+    rows, last = 0, b"\n"
+    with open(path, "rb") as f:
+        while True:
+            buf = f.read(1 << 24)
+            if not buf:
+                break
+            rows += buf.count(b"\n")
+            last = buf[-1:]
+    return rows + (last != b"\n")
+
+
+def _parse_error(path, exc, before, names):
+    """numpy's parse error as one line; ``before`` data rows preceded the chunk."""
+    text = str(exc)
+    bad = re.search(r"could not convert string '([^']*)' to \w+ at row (\d+), column (\d+)", text)
+    if bad:                                  # numpy counts this row from 0 and the column from 1
+        cell, line, col = bad.group(1), before + int(bad.group(2)) + 2, int(bad.group(3))
+        what = "an empty cell" if not cell.strip() else f"{cell!r}"
+        return RecordingError(f"{path}: line {line}, column {names[col - 1]!r}: {what} where a number was expected")
+    changed = re.search(r"number of columns changed from (\d+) to (\d+) at row (\d+)", text)
+    if changed:                              # and this one from 1
+        line = before + int(changed.group(3)) + 1
+        return RecordingError(f"{path}: line {line} has {changed.group(2)} cells; the header has {len(names)}")
+    return RecordingError(f"{path}: rows after line {before + 1}: {text.splitlines()[0]}")
+
+
+def read_recording(path):
+    """Read and check a recording (see the module notes); returns a :class:`Recording`."""
+    path = Path(path)
+    try:
+        f = open(path, encoding="utf-8", newline="")
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot read ({exc.strerror})") from None
+    with f:
+        try:
+            first = f.readline()
+        except UnicodeDecodeError:
+            raise RecordingError(f"{path}: not a text file (not UTF-8)") from None
+        if not first.strip():
+            raise RecordingError(f"{path}: empty file; expected a header row and data rows")
+        form, names = _header(path, first)
+        rows = _count_rows(path) - 1
+        if rows < 1:
+            raise RecordingError(f"{path}: a header but no data rows")
+        t = np.empty(rows)
+        data = np.empty((rows, len(names) - 1), dtype=np.float32)
+        k = 0
+        while k < rows:
+            lines = list(islice(f, _CHUNK))
+            lines = [ln for ln in lines if ln.strip()]
+            if not lines:
+                break
+            try:
+                chunk = np.loadtxt(lines, delimiter=",", ndmin=2, dtype=float)
+            except (ValueError, UnicodeDecodeError) as exc:
+                raise _parse_error(path, exc, k, names) from None
+            if chunk.shape[1] != len(names):
+                raise RecordingError(f"{path}: line {k + 2} has {chunk.shape[1]} cells; the header has {len(names)}")
+            bad = ~np.isfinite(chunk)
+            if bad.any():
+                r, c = np.argwhere(bad)[0]
+                raise RecordingError(f"{path}: line {k + r + 2}, column {names[c]!r}: {chunk[r, c]!r} where a "
+                                     "finite number was expected")
+            t[k:k + len(chunk)] = chunk[:, 0]
+            data[k:k + len(chunk)] = chunk[:, 1:]
+            k += len(chunk)
+        t, data = t[:k], data[:k]
+    _check_time(path, t)
+    fixed = FORMS[form]
+    columns = {name: data[:, i] for i, name in enumerate(fixed[1:])}
+    rec = Recording(path, form, t, columns, data[:, len(fixed) - 1:], tuple(names[len(fixed):]))
+    if form == "mocap":
+        _check_quaternions(path, rec)
+    return rec
+
+
+def _check_time(path, t):
+    if len(t) < 2:
+        raise RecordingError(f"{path}: only {len(t)} data row; a calibration needs a recording of motion")
+    dt = np.diff(t)
+    if not np.all(dt > 0):
+        i = int(np.argmax(~(dt > 0)))
+        raise RecordingError(f"{path}: time does not increase at line {i + 3} (t = {t[i + 1]:.9g} s after "
+                             f"{t[i]:.9g} s); expected strictly increasing t")
+    med = float(np.median(dt))
+    off = np.abs(dt / med - 1)
+    if off.max() > SAMPLING_TOLERANCE:
+        i = int(np.argmax(off))
+        raise RecordingError(f"{path}: sampling interval {dt[i]:.6g} s at line {i + 3} differs from the median "
+                             f"{med:.6g} s by {100 * off[i]:.0f} %; expected uniform sampling (resample first)")
+
+
+def _check_quaternions(path, rec):
+    q = rec.block("qw", "qx", "qy", "qz")
+    norm = np.linalg.norm(q, axis=1)
+    off = np.abs(norm - 1)
+    if off.max() > QUATERNION_TOLERANCE:
+        i = int(np.argmax(off))
+        raise RecordingError(f"{path}: line {i + 2}: quaternion norm {norm[i]:.4g}; expected a unit quaternion "
+                             f"(within {QUATERNION_TOLERANCE:g} of 1)")
+
+
+def _fmt(x, digits):
+    return np.char.mod(f"%.{digits}g", x)
+
+
+def write_recording(path, t, fixed, readings, form="mocap", labels=None):
+    """Write a recording: ``fixed`` (K, m) the form's columns after t, ``readings`` (K, n) integers."""
+    names = FORMS[form]
+    if fixed.shape[1] != len(names) - 1:
+        raise ValueError(f"{form} recording: expected {len(names) - 1} columns after t, got {fixed.shape[1]}")
+    labels = labels or [f"z{i + 1:02d}" for i in range(readings.shape[1])]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write(",".join([*names, *labels]) + "\n")
+        for start in range(0, len(t), _CHUNK):
+            sl = slice(start, start + _CHUNK)
+            cols = [_fmt(t[sl], 10)] + [_fmt(fixed[sl, j], 9) for j in range(fixed.shape[1])] \
+                + [np.char.mod("%d", readings[sl, j]) for j in range(readings.shape[1])]
+            f.write("\n".join(",".join(row) for row in zip(*cols)) + "\n")
+    return path

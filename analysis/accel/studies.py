@@ -1,0 +1,294 @@
+"""The accelerometer studies behind the report (compute only; ``checks`` judges, ``plots`` draws).
+
+* :func:`crb_study` -- the estimator (2.50) on white noise against the Cramer-Rao bound;
+* :func:`noise_study`, :func:`position_study` -- figs. 2.10 and 2.11, with the first-order
+  prediction of the position-error effect;
+* :func:`calibration_study` -- the calibration of the project's simulated recordings, through
+  the CSV files a lab would have, against their truth; and its dependence on the cutoff;
+* :func:`subset_study` -- (3.17)/(3.18): sigma_e over random subsets of the calibrated axes.
+"""
+
+import math
+import tempfile
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import butter, sosfreqz
+
+from bioflight.analysis.accel import simulated
+from bioflight.analysis.accel.calibrate import Settings, run_calibration
+from bioflight.analysis.accel.recording import read_recording
+from bioflight.models.accel import simulation
+from bioflight.models.accel.estimator import crb, estimator
+from bioflight.models.accel.geometry import quadrotor_chips
+from bioflight.models.accel.kinematics import point_matrix
+
+__all__ = ["crb_study", "noise_study", "position_study", "position_predictions", "calibration_study",
+           "CalibrationCase", "calibration_errors", "subset_study", "SubsetStudy", "CASES", "NS", "SNRS", "EPS"]
+
+NS = np.arange(14, 37)
+SNRS = np.array([2.0, 3.0, 4.0, 5.0, 7.0, 10.0, 15.0, 20.0, 30.0, 50.0])
+EPS = np.round(np.arange(0.0, 0.201, 0.02), 3)
+
+
+def crb_study(samples=200_000, snr=10.0, seed=7):
+    """sigma_e of every state for the 24-axis array on white noise, beside the bound."""
+    rng = np.random.default_rng(seed)
+    array = quadrotor_chips()
+    x = simulation.multisine_motion(np.linspace(0, 100, samples), rng)
+    case = simulation.run_case(array, x, snr, 0.0, rng)
+    return {"sigma_e": case.sigma_e, "crb": case.crb_sd, "samples": samples, "snr": snr, "sigma": case.sigma,
+            "relative_se": 1 / math.sqrt(2 * samples)}
+
+
+def noise_study(n_geometries=20, samples=2000):
+    return simulation.noise_grid(NS, SNRS, n_geometries, samples)
+
+
+def position_predictions(grid, n_geometries, samples, seed):
+    """sigma_e of the position grid predicted by two routes that draw no reading noise, with
+    the same geometries, motions and position errors as the grid:
+
+    * first order: the bound in quadrature with M dC x, dC = C(r + Delta r) - C(r) (linear in
+      Delta r, since H of (2.42) is affine in r) -- what makes sigma_e linear in eps_r;
+    * decomposition: x - M~ (C x + nu) = M~ dC x - M~ nu exactly (M~ C~ = I), so sigma_e^2 =
+      rms(M~ dC x)^2 + s^2 diag(M~ M~^T), evaluated without noise.
+
+    Returns (first_order, decomposition), each (len(ns), len(eps), 12)."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 10.0, samples)
+    first = np.zeros((n_geometries, len(grid.ns), len(grid.values), 12))
+    exact = np.zeros_like(first)
+    for g in range(n_geometries):
+        pool = simulation.random_geometry(max(grid.ns), rng)
+        x = simulation.multisine_motion(t, rng)
+        rng.standard_normal((samples, max(grid.ns)))            # keep the stream in step with the grid
+        for i, n in enumerate(grid.ns):
+            sub = pool.subset(np.arange(n))
+            c = sub.measurement_matrix()
+            m = estimator(c)
+            y = x @ c.T
+            sigma = float(np.sqrt(np.mean(y * y)) / 50.0)
+            bound = np.diag(crb(c, sigma))
+            for j, eps in enumerate(grid.values):
+                moved = simulation.perturb_positions(sub.positions, eps, np.random.default_rng([seed, g, i]))
+                c_moved = np.einsum("ni,nij->nj", sub.gain_directions(), point_matrix(moved))
+                dc = c_moved - c
+                m_moved = estimator(c_moved)
+                e1, e2 = x @ (m @ dc).T, x @ (m_moved @ dc).T
+                first[g, i, j] = np.sqrt(bound + np.sum(e1 * e1, axis=0) / (len(x) - 1))
+                exact[g, i, j] = np.sqrt(sigma ** 2 * np.sum(m_moved ** 2, axis=1) + np.sum(e2 * e2, axis=0)
+                                         / (len(x) - 1))
+    return first.mean(0), exact.mean(0)
+
+
+def position_study(n_geometries=20, samples=2000):
+    grid = simulation.position_grid(NS, EPS, 50.0, n_geometries, samples)
+    return (grid, *position_predictions(grid, n_geometries, samples, 2016))
+
+
+# --------------------------------------------------------------------------- calibration
+#: The recordings the calibration is judged on: the project's own, and three it was not tuned on.
+CASES = {"own": simulated.Spec(seed=1),
+         "seed": simulated.Spec(seed=2024),
+         "geometry": simulated.Spec(seed=3, geometry="second"),
+         "excitation": simulated.Spec(seed=4, excitation="slow-wide")}
+
+
+def calibration_errors(array, truth):
+    """Errors of a calibrated array against the truth: position rms (m), orientation (rad,
+    the angle between the directions), gain (relative), bias (reading units), per axis."""
+    dp = array.positions - truth.positions
+    cosang = np.clip(np.sum(array.directions() * truth.directions(), axis=1), -1, 1)
+    return {"position_rms_m": float(np.sqrt(np.mean(np.sum(dp * dp, axis=1)))),
+            "position": np.linalg.norm(dp, axis=1), "orientation": np.arccos(cosang),
+            "gain": array.kappa / truth.kappa - 1, "bias": array.bias - truth.bias}
+
+
+@dataclass
+class CalibrationCase:
+    spec: simulated.Spec
+    run: object                   # calibrate.CalibrationRun
+    truth: object                 # SensorArray
+    errors: dict
+    linear_errors: dict
+    z_scores: np.ndarray          # (n, 7) (estimate - truth) / sd (azimuth NaN for vertical axes)
+    true_states: object           # BodyStates at run.t
+    seconds: float
+    cutoff_sweep: dict = field(default_factory=dict)
+
+
+def _true_states_at(rec, run):
+    idx = np.rint((run.t - rec.t[0]) * (len(rec.t) - 1) / (rec.t[-1] - rec.t[0])).astype(int)
+    s = rec.states
+    return type(s)(s.a[idx], s.omega[idx], s.alpha[idx], s.g_body[idx])
+
+
+def _one(spec, folder, settings):
+    rec = simulated.make(spec)
+    path, _ = simulated.write(Path(folder) / "recording.csv", rec, "mocap", spec)
+    started = time.perf_counter()
+    run = run_calibration(read_recording(path), settings)
+    seconds = time.perf_counter() - started
+    truth = rec.truth
+    z = (run.calibration.array.parameters() - truth.parameters()) / run.calibration.sd
+    z[:, 2] = np.angle(np.exp(1j * (run.calibration.array.azimuth - truth.azimuth))) / run.calibration.sd[:, 2]
+    z[np.abs(np.cos(truth.elevation)) < 0.1, 2] = np.nan     # azimuth has no meaning for a vertical axis
+    return CalibrationCase(spec, run, truth, calibration_errors(run.calibration.array, truth),
+                           calibration_errors(run.calibration.linear, truth), z, _true_states_at(rec, run), seconds)
+
+
+def calibration_study(cutoffs=(4.0, 6.0, 8.0, 10.0, 14.0)):
+    """Every case of :data:`CASES` through CSV and back; the own case also at several cutoffs."""
+    out = {}
+    with tempfile.TemporaryDirectory(prefix="bioflight-accel-") as folder:
+        for name, spec in CASES.items():
+            out[name] = _one(spec, folder, Settings())
+        own = out["own"]
+        for fc in cutoffs:
+            try:
+                case = _one(CASES["own"], folder, replace(Settings(), cutoff_hz=fc))
+                own.cutoff_sweep[fc] = case.errors
+            except Exception as exc:           # a cutoff that cannot calibrate is itself a result
+                own.cutoff_sweep[fc] = str(exc)
+    return out
+
+
+# --------------------------------------------------------------------------- subsets
+@dataclass
+class SubsetStudy:
+    ns: np.ndarray
+    mean: np.ndarray            # mean sigma_e of pdot against the motion capture's pdot (as the text)
+    sd: np.ndarray
+    mean_truth: np.ndarray      # against the true pdot (simulation only)
+    crb_mean: np.ndarray        # predicted from the filtered reading noise and each subset's calibrated C
+    a: float
+    c: float
+    a_ci: float                 # 95 % half-widths
+    c_ci: float
+    chi2_dof: float
+    subsets: int
+    noise_lsb: float            # filtered reading noise sd used for the prediction
+    reference_noise: float      # rms of the motion capture's pdot about the true pdot (rad/s^2)
+    predicted: np.ndarray       # mean of sqrt(bound^2 + reference_noise^2): the prediction against the mocap pdot
+    expected_fit: tuple         # (a, c, a 95 %, c 95 %) of the same fit to ``predicted``
+
+
+def _filtered_noise(case, noise_lsb=0.75):
+    """sd of white reading noise (plus quantisation) after the recording's low-pass."""
+    p = case.run.processing
+    rate, fc = p["rate_hz"], case.run.settings.cutoff_hz
+    sos = butter(4, fc, fs=rate, output="sos")
+    w, h = sosfreqz(sos, worN=1 << 15, fs=rate)
+    power = np.trapezoid(np.abs(h) ** 4, w) / (rate / 2)     # forward and backward: |H|^2, squared for power
+    return math.sqrt((noise_lsb ** 2 + 1 / 12) * power)
+
+
+def fit_3_18(ns, mean, se):
+    """Weighted least squares of mean = a / (n - 11)^2 + c; returns a, c, 95 % half-widths, chi2/dof."""
+    u = 1.0 / (ns - 11.0) ** 2
+    design = np.column_stack([u, np.ones_like(u)]) / se[:, None]
+    q, r = np.linalg.qr(design)
+    coef = np.linalg.solve(r, q.T @ (mean / se))
+    r_inv = np.linalg.inv(r)
+    cov = r_inv @ r_inv.T
+    resid = (mean - (coef[0] * u + coef[1])) / se
+    dof = max(1, len(ns) - 2)
+    chi2 = float(resid @ resid / dof)
+    scale = max(1.0, chi2)                                 # widen the interval when the form does not fit
+    half = 1.96 * np.sqrt(np.diag(cov) * scale)
+    return float(coef[0]), float(coef[1]), float(half[0]), float(half[1]), chi2
+
+
+def subset_study(case, subsets=500, ns=range(13, 25), seed=318):
+    """(3.17)/(3.18) on a calibrated case: ``subsets`` random subsets for each n."""
+    rng = np.random.default_rng(seed)
+    run = case.run
+    cal = run.calibration
+    y = run.readings - cal.array.bias
+    c_all = cal.array.measurement_matrix()
+    ref, true = run.states.alpha[:, 0], case.true_states.alpha[:, 0]
+    noise = _filtered_noise(case)
+    ns = np.asarray(list(ns))
+    ref_noise = float(np.sqrt(np.mean((ref - true) ** 2)))
+    mean, sd, mean_true, pred, pred_ref = (np.zeros(len(ns)) for _ in range(5))
+    k = len(y)
+    for i, n in enumerate(ns):
+        err, err_true, p, pr = [], [], [], []
+        for _ in range(subsets):
+            pick = np.sort(rng.choice(cal.array.n, n, replace=False))
+            try:
+                m = estimator(c_all[pick])
+            except ValueError:
+                continue                       # a subset that cannot see every state
+            pdot = y[:, pick] @ m[3]
+            err.append(math.sqrt(np.sum((ref - pdot) ** 2) / (k - 1)))
+            err_true.append(math.sqrt(np.sum((true - pdot) ** 2) / (k - 1)))
+            p.append(noise * math.sqrt(np.sum(m[3] ** 2)))
+            pr.append(math.hypot(p[-1], ref_noise))
+        mean[i], sd[i], mean_true[i], pred[i] = np.mean(err), np.std(err, ddof=1), np.mean(err_true), np.mean(p)
+        pred_ref[i] = np.mean(pr)
+    se = sd / math.sqrt(subsets)
+    a, c, a_ci, c_ci, chi2 = fit_3_18(ns, mean, se)
+    expected = fit_3_18(ns, pred_ref, se)[:4]
+    return SubsetStudy(ns, mean, sd, mean_true, pred, a, c, a_ci, c_ci, chi2, subsets, noise, ref_noise, pred_ref,
+                       expected)
+
+
+# --------------------------------------------------------------------------- claims of ch. 2.2.2
+def axes_needed(sigma, ns, level):
+    """For each column (an SNR) of sigma (len(ns), m): the n at which sigma falls to ``level``
+    (log-linear interpolation; NaN where the grid does not reach it)."""
+    out = np.full(sigma.shape[1], np.nan)
+    for j in range(sigma.shape[1]):
+        col = np.log(sigma[:, j])
+        below = np.flatnonzero(col <= np.log(level))
+        if len(below) == 0 or below[0] == 0:
+            continue
+        k = below[0]
+        f = (np.log(level) - col[k - 1]) / (col[k] - col[k - 1])
+        out[j] = ns[k - 1] + f * (ns[k] - ns[k - 1])
+    return out
+
+
+def contour_steepening(sigma, ns, snrs, level):
+    """|dn/dSNR| along the contour sigma = level at its low-SNR end over that at its high-SNR end
+    (> 1: more axes per unit of SNR lost as the SNR falls, the claim of ch. 2.2.2)."""
+    n_req = axes_needed(sigma, ns, level)
+    ok = np.flatnonzero(np.isfinite(n_req))
+    if len(ok) < 3:
+        return float("nan"), n_req
+    lo, hi = ok[:2], ok[-2:]
+    slope_lo = abs((n_req[lo[1]] - n_req[lo[0]]) / (snrs[lo[1]] - snrs[lo[0]]))
+    slope_hi = abs((n_req[hi[1]] - n_req[hi[0]]) / (snrs[hi[1]] - snrs[hi[0]]))
+    return float(slope_lo / slope_hi), n_req
+
+
+def line_fit(x, y):
+    """Slope, intercept and R^2 of a least-squares line."""
+    slope, intercept = np.polyfit(x, y, 1)
+    resid = y - (slope * x + intercept)
+    return float(slope), float(intercept), float(1 - resid @ resid / np.sum((y - y.mean()) ** 2))
+
+
+def fig_2_9_traces(seed=29, duration_s=4.0, samples=800):
+    """The four panels of fig. 2.9: true pdot and its estimate for (a) n 14, SNR 50; (b) n 14,
+    SNR 5; (c) n 36, SNR 5; (d) n 14, SNR 50 with ||Delta r||_inf = 0.1 ||r||_inf."""
+    rng = np.random.default_rng(seed)
+    pool = simulation.random_geometry(36, rng)
+    t = np.linspace(0, duration_s, samples)
+    x = simulation.multisine_motion(t, rng)
+    panels = []
+    for label, n, snr, eps in (("(a) n = 14, SNR 50", 14, 50.0, 0.0), ("(b) n = 14, SNR 5", 14, 5.0, 0.0),
+                               ("(c) n = 36, SNR 5", 36, 5.0, 0.0), ("(d) n = 14, SNR 50, eps_r 0.1", 14, 50.0, 0.1)):
+        sub = pool.subset(np.arange(n))
+        c = sub.measurement_matrix()
+        y = x @ c.T
+        sigma = float(np.sqrt(np.mean(y * y)) / snr)
+        moved = simulation.perturb_positions(sub.positions, eps, np.random.default_rng([seed, n]))
+        model = np.einsum("ni,nij->nj", sub.gain_directions(), point_matrix(moved))
+        x_hat = (y + sigma * rng.standard_normal(y.shape)) @ estimator(model).T
+        panels.append((label, x_hat[:, 3], simulation.standard_error(x[:, 3:4], x_hat[:, 3:4])[0]))
+    return t, x[:, 3], panels

@@ -1,0 +1,174 @@
+"""The accelerometer part of the report: the model and its bound, the study of figs.
+2.9-2.11, the calibration of simulated recordings, and the subset study (3.17)/(3.18).
+Each takes the computed :class:`analysis.accel.verification.AccelResults`."""
+
+import math
+
+import numpy as np
+
+from bioflight.analysis.accel import plots
+from bioflight.analysis.accel.checks import LIMITS, case_measures
+from bioflight.analysis.report.html import channel_table, checks_table, esc, figure_html, fmt, rows_table
+from bioflight.models.accel.estimator import GeometryError, estimator, geometry_figures
+from bioflight.models.accel.geometry import ADXL345_KAPPA, quadrotor_chips
+from bioflight.models.accel.array import SensorArray
+from bioflight.models.accel.inertia import MASS_KG
+from bioflight.models.accel.kinematics import STATES, STATE_UNITS
+
+__all__ = ["model_section", "study_section", "calibration_section", "subset_section"]
+
+
+def _pick(checks, prefix):
+    return [c for c in checks if c.name.startswith(prefix)]
+
+
+def _flat_board_refusal():
+    rng = np.random.default_rng(5)
+    pos = np.column_stack([rng.uniform(-0.04, 0.04, (8, 2)), np.zeros(8)])
+    flat = SensorArray.from_chips(pos, np.repeat(np.eye(3)[None], 8, 0), ADXL345_KAPPA)
+    try:
+        estimator(flat.measurement_matrix(), "eight aligned chips on one flat board")
+    except GeometryError as exc:
+        return str(exc)
+    return "(accepted: no refusal)"
+
+
+def model_section(res):
+    geo = geometry_figures(quadrotor_chips())
+    gains = rows_table([(s, u, g) for s, u, g in zip(STATES, STATE_UNITS, geo.noise_gain)],
+                       ["state", "unit", "noise gain per m/s^2 of reading noise"], 4)
+    crb = res.crb
+    crb_rows = rows_table([(s, crb["sigma_e"][k], crb["crb"][k], crb["sigma_e"][k] / crb["crb"][k])
+                           for k, s in enumerate(STATES)], ["state", "sigma_e (2.54)", "CRB", "ratio"], 5)
+    return f"""<p>The array model of <code>models/accel</code>: the acceleration of a point of the body (2.39) as H_i x
+(2.42), a reading as kappa zeta^T (a_i - g_b) + b (2.43) -- with gravity, which the text leaves out --, C (2.47), the
+estimate M y with M = pinv(C) (2.50) and force and torque E M y (2.51). E is built from the inertia tensor by
+expanding omega x I omega, never transcribed; the mass is an assumption ({MASS_KG:g} kg, the text gives none) and only
+scales the force rows. With gravity the array estimates the specific force a - g_b of the reference point, so
+E M y gives the non-gravitational force m (a - g) -- thrust and aerodynamics --, which is what force feedback needs.</p>
+<h3>The project's 24-axis array: what it sees</h3>
+<p>Eight triaxial chips on a FlameWheel-330-sized frame (<code>models/accel/geometry.py</code>; the text does not list
+its positions). Condition number of the direction-only C with the angular columns scaled by the rms radius
+({1e3 * geo.radius_m:.0f} mm): <b>{geo.condition:.3g}</b>. States from worst to best seen: {esc(', '.join(geo.worst))}.
+A flat board with aligned axes is refused, naming what it cannot see:</p>
+<p><code>{esc(_flat_board_refusal())}</code></p>
+<details><summary>Noise gain of every state</summary>{gains}</details>
+<h3>The estimator against the Cramer-Rao bound</h3>
+<p>White noise on every axis (SNR {crb['snr']:g}, {crb['samples']} samples; the Monte Carlo's own relative standard
+error 1/sqrt(2K) = {100 * crb['relative_se']:.2g} %). For equal noise the least-squares M attains the bound
+(C^T C)^-1 s^2; the issue asks for 2 %.</p>
+{crb_rows}
+{checks_table(_pick(res.checks, "accel.point_matrix") + _pick(res.checks, "accel.E_") + _pick(res.checks, "accel.io_")
+              + _pick(res.checks, "accel.iyy") + _pick(res.checks, "accel.adxl345"))}
+<details><summary>The twelve bound records</summary>{checks_table(_pick(res.checks, "accel.crb."))}</details>"""
+
+
+def study_section(res):
+    g, p = res.noise, res.position
+    claims = {c.name: c for c in res.checks if c.name.startswith(("accel.fig2_10", "accel.fig2_11"))}
+    rows = []
+    for name, text in (("accel.fig2_10.contours_steepen", "as SNR falls, axes must be added at an even greater rate"),
+                       ("accel.fig2_11.linearity", "sigma_e grows linearly with eps_r"),
+                       ("accel.fig2_11.more_axes", "more sensors reduce the effect of position error")):
+        c = claims[name]
+        rows.append(f"<tr><td class=l>{esc(text)}</td><td>{fmt(c.measured)}</td><td>{fmt(c.expected)}</td>"
+                    f"<td class=l>{'holds' if c.agreement == 'agrees' else 'does not hold'}</td>"
+                    f"<td class='l note'>{esc(c.note)}</td></tr>")
+    ratio = g.ratio[..., 3]
+    return f"""<p>As ch. 2.2.2 (<code>models/accel/simulation.py</code>): random arrays on a quadrotor-sized frame,
+nested so that the n-axis array is the first n of 36; {g.n_geometries} geometries x {g.samples} samples per cell; one
+noise level for the whole array, sigma = rms(y) / SNR; sigma_e (2.54) as printed. Shown for pdot, the state of
+fig. 2.9 (rad/s^2); the records cover all twelve states.</p>
+{figure_html(plots.fig_2_9(*res.fig_2_9), "fig. 2.9", "true and estimated roll angular acceleration in the "
+             "four conditions of fig. 2.9 (one random geometry)")}
+{figure_html(plots.noise_contours(g), "fig. 2.10", "sigma_e of pdot over n and SNR (solid) and the bound (dotted); "
+             "right: their ratio, which the bound predicts to be 1 (the same noise draws, scaled, serve every SNR, so "
+             "the ratio does not depend on it)")}
+<p>sigma_e / CRB over the whole grid (pdot): {ratio.min():.4f} to {ratio.max():.4f}.</p>
+{figure_html(plots.position_error_lines(p, res.position_first_order, res.position_exact), "fig. 2.11",
+             "sigma_e of pdot against eps_r at SNR 50 for five array sizes (mean over the geometries; at n = 14 a "
+             "few nearly singular arrays dominate it)")}
+<h3>The text's claims, decided by the data</h3>
+<table><tr><th class=l>claim</th><th>simulated</th><th>predicted</th><th class=l>verdict</th><th class=l>how</th></tr>
+{''.join(rows)}</table>
+<p>Near eps_r = 0 sigma_e does not go to zero: the noise floor adds in quadrature, so the line does not pass through
+the origin. At the smallest arrays (n = 14) the mean over geometries saturates at large eps_r (the perturbed inverse
+changes with the error); the first-order prediction keeps rising there (docs/inconsistencies.md, "position-error").</p>
+{checks_table(list(claims.values()))}"""
+
+
+def _case_rows(res):
+    rows = []
+    for name, case in res.calibration.items():
+        m = case_measures(case)
+        lin = case.linear_errors
+        s = case.spec
+        rows.append((name, f"{s.geometry}, {s.excitation}, seed {s.seed}", m["position_rms_mm"],
+                     1e3 * lin["position_rms_m"], m["orientation_max_deg"], m["gain_max_pct"], m["bias_max_lsb"],
+                     float(np.sqrt(np.nanmean(case.z_scores ** 2))), case.seconds))
+    return rows_table(rows, ["case", "recording", "position rms (mm)", "linear phase only (mm)",
+                             "orientation max (deg)", "gain max (%)", "bias max (LSB)", "rms z of the sds",
+                             "time (s)"], 3)
+
+
+def _sweep_rows(case):
+    rows = []
+    for fc, e in sorted(case.cutoff_sweep.items()):
+        if isinstance(e, str):
+            rows.append((f"{fc:g}", e, "", "", ""))
+            continue
+        rows.append((f"{fc:g}", 1e3 * e["position_rms_m"], float(np.degrees(e["orientation"].max())),
+                     float(100 * np.abs(e["gain"]).max()), float(np.abs(e["bias"]).max())))
+    return rows_table(rows, ["cutoff (Hz)", "position rms (mm)", "orientation max (deg)", "gain max (%)",
+                             "bias max (LSB)"], 3)
+
+
+def calibration_section(res):
+    own = res.calibration["own"]
+    run = own.run
+    p = run.processing
+    limits = ", ".join(f"{k.replace('_', ' ')} {v:g}" for k, v in LIMITS.items())
+    return f"""<p><code>bioflight accel calibrate RECORDING.csv --out DIR</code> on the project's simulated recordings
+(<code>bioflight accel simulate</code>: eight ADXL345-like chips, gains scattered 2.5 %, biases 6 LSB, motion capture
+noise 0.1 mm and 0.05 deg, 0.75 LSB rms reading noise, integer LSB, gravity included), written to CSV and read back
+as a lab's file would be. Processing: {esc(p['states'])}; {p['edge_samples_dropped']} samples dropped at each end,
+{p['samples_used']} used. Then the linear phase (3.8)-(3.16) with gravity (kappa = |mu_1..3|: no datasheet gain is
+assumed) and the output-error refinement of all seven parameters of every axis. Limits of the issue: {esc(limits)}.
+The "own" recording is the one the defaults were chosen on; the other three were not looked at before.</p>
+{_case_rows(res)}
+{figure_html(plots.positions_figure(run, own.truth), "fig. 3.17", "calibrated positions and directions (arrows) "
+             "against the truth (circles), own recording")}
+{figure_html(plots.output_figure(run), "fig. 3.18", "one axis' reading against the calibrated model; the rms "
+             "residual of every axis")}
+{figure_html(plots.rate_figure(run), "fig. 3.19", "roll angular acceleration from the calibrated array (2.50) "
+             "against the motion capture's")}
+<h3>Dependence on the smoothing cutoff (a named parameter, default {run.settings.cutoff_hz:g} Hz)</h3>
+<p>Too low a cutoff bends the products of rates the readings carry (pq at up to twice the motion frequency); too high
+lets the twice-differentiated motion-capture noise into the regressors, which biases the fit (errors in the
+variables). Own recording:</p>
+{_sweep_rows(own)}
+<p>The standard deviations in calibration.json come from the reading residuals (sandwich covariance with Newey-West
+weights, since filtered residuals are coloured); they do not include the states' own errors, so "rms z" above may
+exceed 1.</p>
+{channel_table([(name, f"accel.calibration.{name}.") for name in res.calibration], res.checks)}"""
+
+
+def subset_section(res):
+    s = res.subsets
+    pn = [math.comb(24, int(n)) for n in s.ns]
+    rows = rows_table([(int(n), pn[i], s.mean[i], s.sd[i], s.mean_truth[i], s.crb_mean[i], s.predicted[i])
+                       for i, n in enumerate(s.ns)],
+                      ["n", "p_n (3.17)", "mean sigma_e vs mocap", "sd", "mean vs truth", "predicted vs truth",
+                       "predicted vs mocap"], 4)
+    return f"""<p>{s.subsets} random subsets of the calibrated axes of the own recording for each n from 13 to 24; the
+estimate (2.50) of each subset's pdot against the motion capture's pdot (as the text does) and against the true
+pdot. The prediction is the bound for the filtered reading noise ({s.noise_lsb:.3f} LSB) and each subset's calibrated
+C; against the motion capture it adds the reference's own noise, {s.reference_noise:.3g} rad/s^2 rms (attitude noise
+differentiated twice).</p>
+{figure_html(plots.subset_figure(s), "fig. 3.20", "sigma_e over subsets and the fit of (3.18)")}
+{rows}
+<p>Fit of a/(n-11)^2 + c to the means against the motion capture: a = {s.a:.3g} +- {s.a_ci:.2g}, c = {s.c:.3g} +-
+{s.c_ci:.2g} (95 %), chi^2 per degree of freedom {s.chi2_dof:.3g}; (3.18) prints a = 1, c = 0.014. The floor c is
+the reference's noise, not the array's: it moves with the motion capture's noise and the cutoff. The text's
+p_n for n = 13, "approximately 2.5 x 10^6", is {pn[0]:,}.</p>
+{checks_table(_pick(res.checks, "accel.subsets."))}"""

@@ -1,0 +1,161 @@
+"""The static estimator of the array (2.50), (2.51), its Cramer-Rao bound, and what a
+geometry can and cannot see.
+
+* (2.50): x_hat = M y, M = (C^T C)^-1 C^T, with y = z - b (:func:`estimator`); refused
+  for a rank-deficient C with the states it cannot see (:class:`GeometryError`);
+* (2.51): [F; tau] = E M y (:func:`force_torque_estimator`);
+* Cramer-Rao bound: for y = C x + nu with nu ~ N(0, S), any unbiased estimate has
+  cov >= (C^T S^-1 C)^-1 (:func:`crb`). With equal noise on every axis (S = s^2 I) the
+  least-squares M of (2.50) attains it; with unequal noise the weighted estimator
+  (:func:`weighted_estimator`) does;
+* :func:`geometry_figures`: condition number of the direction-only C with its angular
+  columns scaled by the array's rms radius (so it has no units), and the noise gain of
+  every state (how many times one axis' noise each state estimate carries).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from bioflight.models.accel.kinematics import STATES
+
+__all__ = ["GeometryError", "Observability", "observability", "estimator", "force_torque_estimator", "crb",
+           "weighted_estimator", "geometry_figures", "GeometryFigures", "RANK_RTOL", "UNCERTAINTY_FACTOR"]
+
+#: Singular values below RANK_RTOL times the largest count as zero (C's columns scaled as
+#: in :func:`observability`).
+RANK_RTOL = 1e-8
+#: With a known uncertainty of C, singular values below this many times its norm count as zero.
+UNCERTAINTY_FACTOR = 3.0
+
+
+class GeometryError(ValueError):
+    """C cannot be inverted: ``unseen`` lists the state combinations that give no reading."""
+
+    def __init__(self, message, unseen=(), rank=None):
+        super().__init__(message)
+        self.unseen = list(unseen)
+        self.rank = rank
+
+
+def _scales(c):
+    """Column scales that make C's columns comparable (unit rms); zero columns keep 1."""
+    s = np.sqrt(np.mean(np.asarray(c) ** 2, axis=0))
+    return np.where(s > 0, s, 1.0)
+
+
+def _combination(v, states, keep=0.05):
+    """A null vector as readable words, e.g. 'pdot - qr'."""
+    v = v / np.abs(v).max()
+    v = v * np.sign(v[np.argmax(np.abs(v))])
+    words = []
+    for coef, name in sorted(zip(v, states), key=lambda t: -abs(t[0])):
+        if abs(coef) < keep:
+            continue
+        mag = "" if abs(abs(coef) - 1) < 0.02 else f"{abs(coef):.2g} "
+        words.append(("-" if coef < 0 else "+") + " " + mag + name)
+    text = " ".join(words)
+    return text[2:] if text.startswith("+ ") else text
+
+
+@dataclass
+class Observability:
+    rank: int
+    singular_values: np.ndarray
+    unseen: list          # combinations of states with no reading (words)
+    unseen_states: list   # states that take part in them
+
+    @property
+    def full(self):
+        return not self.unseen
+
+
+def observability(c, states=STATES, uncertainty=None):
+    """Rank of C (columns scaled to unit rms, so units do not decide) and what it misses.
+
+    ``uncertainty`` (n x 12, the standard deviation of every entry, e.g. from a calibration)
+    makes the rank statistical: a singular value within UNCERTAINTY_FACTOR times the norm of
+    that perturbation cannot be told from zero (Weyl: no singular value moves by more than
+    the norm of the perturbation)."""
+    c = np.asarray(c, dtype=float)
+    if c.ndim != 2 or c.shape[1] != len(states) or not np.all(np.isfinite(c)):
+        raise ValueError(f"measurement matrix: expected a finite n x {len(states)} matrix, got shape {c.shape}")
+    scaled = c / _scales(c)
+    _, sv, vt = np.linalg.svd(scaled, full_matrices=True)
+    sv_full = np.zeros(c.shape[1])
+    sv_full[:len(sv)] = sv
+    floor = RANK_RTOL * max(sv_full.max(), 1e-300)
+    if uncertainty is not None:
+        floor = max(floor, UNCERTAINTY_FACTOR * float(np.linalg.norm(np.asarray(uncertainty) / _scales(c))))
+    rank = int(np.sum(sv_full > floor))
+    null = vt[rank:] / _scales(c)                      # back to the states' own units
+    if len(null):                                      # a sparse basis: reduced row echelon form
+        _, _, piv = scipy.linalg.qr(null, pivoting=True)
+        null = np.linalg.solve(null[:, piv[:len(null)]], null)
+        null[np.abs(null) < 1e-9] = 0.0
+    unseen = [_combination(v, states) for v in null]
+    involved = sorted({states[j] for v in null for j in np.flatnonzero(np.abs(v) / np.abs(v).max() > 0.05)},
+                      key=states.index)
+    return Observability(rank, sv_full, unseen, involved)
+
+
+def _refuse(c, name, states, uncertainty=None):
+    obs = observability(c, states, uncertainty)
+    if not obs.full:
+        n = c.shape[0]
+        why = " (fewer than 12 axes)" if n < len(states) else ""
+        raise GeometryError(f"{name}: rank {obs.rank} of {len(states)}{why}; it cannot see "
+                            + "; ".join(obs.unseen), obs.unseen, obs.rank)
+
+
+def estimator(c, name="measurement matrix", states=STATES, uncertainty=None):
+    """M = pinv(C) of (2.50), or GeometryError naming the unseen state combinations
+    (``uncertainty``: see :func:`observability`)."""
+    c = np.asarray(c, dtype=float)
+    _refuse(c, name, states, uncertainty)
+    return np.linalg.pinv(c)
+
+
+def weighted_estimator(c, sigma, name="measurement matrix", states=STATES):
+    """(C^T S^-1 C)^-1 C^T S^-1 for per-axis noise sigma (n,): efficient for unequal noise."""
+    c = np.asarray(c, dtype=float)
+    _refuse(c, name, states)
+    w = 1.0 / np.asarray(sigma, dtype=float) ** 2
+    return np.linalg.solve(c.T @ (w[:, None] * c), c.T * w)
+
+
+def force_torque_estimator(e, c, name="measurement matrix"):
+    """E M of (2.51): from unbiased readings y to [F; tau]."""
+    return np.asarray(e, dtype=float) @ estimator(c, name)
+
+
+def crb(c, sigma, name="measurement matrix", states=STATES):
+    """The Cramer-Rao bound (C^T S^-1 C)^-1 (12 x 12) for white Gaussian reading noise of
+    standard deviation ``sigma`` (a scalar, or one per axis)."""
+    c = np.asarray(c, dtype=float)
+    _refuse(c, name, states)
+    sigma = np.broadcast_to(np.asarray(sigma, dtype=float), (c.shape[0],))
+    info = c.T @ (c / sigma[:, None] ** 2)
+    return np.linalg.inv(info)
+
+
+@dataclass
+class GeometryFigures:
+    condition: float          # of the direction-only C, angular columns / rms radius
+    radius_m: float           # rms distance of the axes from the reference point
+    noise_gain: np.ndarray    # per state: sqrt(diag((G^T G)^-1)), G the direction-only C (units of the state
+                              # per m/s^2 of reading noise)
+    worst: list               # states ordered from worst seen to best, by noise gain x radius
+
+
+def geometry_figures(array):
+    """Condition number and per-state noise gains of a SensorArray's geometry (gains divided out)."""
+    g = array.measurement_matrix() / array.kappa[:, None]
+    radius = float(np.sqrt(np.mean(np.sum(array.positions ** 2, axis=1))))
+    scale = np.array([1.0] * 3 + [radius] * 9)
+    _refuse(g, "geometry", STATES)
+    cond = float(np.linalg.cond(g / scale))
+    gain = np.sqrt(np.diag(np.linalg.inv(g.T @ g)))
+    order = np.argsort(-(gain * scale))
+    return GeometryFigures(cond, radius, gain, [STATES[k] for k in order])

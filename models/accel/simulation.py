@@ -1,0 +1,139 @@
+"""The simulation study of ch. 2.2.2 (figs. 2.9-2.11): estimate error against the number
+of axes, the reading SNR and the position error of the estimator's model.
+
+Settings of this project where the text is silent (docs/accelerometers.md):
+
+* geometry: n uniaxial axes, positions uniform over a disc of radius ``radius`` (a
+  quadrotor frame) and uniform in height over +-``height``, directions uniform on the
+  sphere; the axes of a smaller array are the first n of a 36-axis pool, so the arrays
+  of one geometry are nested;
+* motion: every rate a sum of three sines (0.5-3 Hz), alpha its exact derivative, and
+  a a sum of sines of its own -- the dissertation's "open loop motions in all 6 degrees
+  of freedom". Kinematic acceleration, as in (2.39): gravity only shifts a and changes no
+  error here;
+* SNR (magnitude): one noise level for the whole array, sigma = rms(y) / SNR with the rms
+  over every axis and sample (identical parts, so equal noise; then M of (2.50) is the
+  efficient estimator and meets the Cramer-Rao bound);
+* position error (2.52), (2.55): every coordinate of every Delta r_i uniform, scaled so
+  that ||Delta r||_inf = eps_r ||r||_inf exactly; one draw per geometry and n, scaled for
+  every eps_r (so sigma_e(eps_r) is a curve, not a scatter);
+* sigma_e (2.54) as printed: sqrt(sum e^2 / (K - 1)), per state (the mean is not
+  removed, so a bias from a position error counts).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bioflight.models.accel.array import SensorArray
+from bioflight.models.accel.estimator import crb, estimator
+from bioflight.models.accel.kinematics import state_vector
+
+__all__ = ["random_geometry", "multisine_motion", "standard_error", "perturb_positions", "Case", "run_case",
+           "noise_grid", "position_grid", "Grid"]
+
+
+def random_geometry(n, rng, radius=0.2, height=0.05, kappa=1.0):
+    """n uniaxial axes placed at random over a quadrotor-sized frame (see module notes)."""
+    rho = radius * np.sqrt(rng.uniform(0.05, 1.0, n))
+    phi = rng.uniform(0, 2 * np.pi, n)
+    pos = np.column_stack([rho * np.cos(phi), rho * np.sin(phi), rng.uniform(-height, height, n)])
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    az, el = np.arctan2(u[:, 1], u[:, 0]), -np.arcsin(u[:, 2])
+    return SensorArray(np.full(n, kappa), np.zeros(n), az, el, pos)
+
+
+def multisine_motion(t, rng, rate_amp=1.5, accel_amp=2.0, band_hz=(0.5, 3.0)):
+    """(K, 12) kinematic state vectors of a random 6-DOF motion, alpha the exact derivative of omega."""
+    t = np.asarray(t, dtype=float)[:, None]
+    omega, alpha, acc = np.zeros((len(t), 3)), np.zeros((len(t), 3)), np.zeros((len(t), 3))
+    for k in range(3):
+        f = 2 * np.pi * rng.uniform(*band_hz, 3)
+        ph = rng.uniform(0, 2 * np.pi, 3)
+        amp = rate_amp / np.sqrt(3)
+        omega[:, k] = (amp * np.sin(f * t + ph)).sum(1)
+        alpha[:, k] = (amp * f * np.cos(f * t + ph)).sum(1)
+        f2 = 2 * np.pi * rng.uniform(*band_hz, 3)
+        acc[:, k] = (accel_amp / np.sqrt(3) * np.sin(f2 * t + rng.uniform(0, 2 * np.pi, 3))).sum(1)
+    return state_vector(acc, omega, alpha)
+
+
+def standard_error(x_true, x_hat):
+    """sigma_e of (2.54) per state: sqrt(sum_k e[k]^2 / (K - 1))."""
+    e = np.asarray(x_true) - np.asarray(x_hat)
+    return np.sqrt(np.sum(e * e, axis=0) / (len(e) - 1))
+
+
+def perturb_positions(positions, eps_r, rng):
+    """r + Delta r with ||Delta r||_inf = eps_r ||r||_inf (2.52), (2.55)."""
+    positions = np.asarray(positions, dtype=float)
+    if eps_r == 0:
+        return positions.copy()
+    u = rng.uniform(-1, 1, positions.shape)
+    return positions + u * (eps_r * np.abs(positions).max() / np.abs(u).max())
+
+
+@dataclass
+class Case:
+    sigma_e: np.ndarray      # (12,) per state, (2.54)
+    crb_sd: np.ndarray       # (12,) sqrt of the bound's diagonal for the true C and the noise level
+    sigma: float             # reading noise standard deviation
+
+
+def run_case(array, x, snr, eps_r, rng, noise=None):
+    """One simulated estimate: readings y = C x (2.49) plus noise (2.53), the estimator built
+    from positions off by eps_r (2.52), sigma_e (2.54) beside the Cramer-Rao bound.
+
+    ``noise`` (K, n) of unit variance may be passed to share random numbers between cases."""
+    c = array.measurement_matrix()
+    y = x @ c.T
+    sigma = float(np.sqrt(np.mean(y * y)) / snr)
+    if noise is None:
+        noise = rng.standard_normal(y.shape)
+    model = SensorArray(array.kappa, array.bias, array.azimuth, array.elevation,
+                        perturb_positions(array.positions, eps_r, rng))
+    x_hat = (y + sigma * noise) @ estimator(model.measurement_matrix()).T
+    return Case(standard_error(x, x_hat), np.sqrt(np.diag(crb(c, sigma))), sigma)
+
+
+@dataclass
+class Grid:
+    """sigma_e and the bound over a grid: arrays (len(ns), len(values), 12), mean over geometries."""
+    ns: np.ndarray
+    values: np.ndarray       # SNR (noise grid) or eps_r (position grid)
+    sigma_e: np.ndarray
+    crb_sd: np.ndarray
+    spread: np.ndarray       # standard deviation over geometries of sigma_e
+    ratio: np.ndarray        # mean over geometries of sigma_e / bound (relative se 1/sqrt(2 K G) on noise)
+    n_geometries: int
+    samples: int
+
+
+def _grid(ns, values, kind, n_geometries, samples, seed, snr=50.0, duration_s=10.0):
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, duration_s, samples)
+    out = np.zeros((n_geometries, len(ns), len(values), 12))
+    bound = np.zeros_like(out)
+    for g in range(n_geometries):
+        pool = random_geometry(max(ns), rng)
+        x = multisine_motion(t, rng)
+        noise = rng.standard_normal((samples, max(ns)))
+        for i, n in enumerate(ns):
+            sub = pool.subset(np.arange(n))
+            for j, v in enumerate(values):
+                case = (run_case(sub, x, v, 0.0, rng, noise[:, :n]) if kind == "snr"
+                        else run_case(sub, x, snr, v, np.random.default_rng([seed, g, i]), noise[:, :n]))
+                out[g, i, j], bound[g, i, j] = case.sigma_e, case.crb_sd
+    return Grid(np.asarray(ns), np.asarray(values, dtype=float), out.mean(0), bound.mean(0), out.std(0, ddof=1),
+                (out / bound).mean(0), n_geometries, samples)
+
+
+def noise_grid(ns, snrs, n_geometries=20, samples=2000, seed=2015):
+    """Fig. 2.10: sigma_e over the number of axes and the SNR, no position error."""
+    return _grid(ns, snrs, "snr", n_geometries, samples, seed)
+
+
+def position_grid(ns, eps, snr=50.0, n_geometries=20, samples=2000, seed=2016):
+    """Fig. 2.11: sigma_e over the number of axes and the position-error fraction, at SNR 50."""
+    return _grid(ns, eps, "eps", n_geometries, samples, seed, snr=snr)
