@@ -89,8 +89,8 @@ def _accel(args):
     settings = Settings(cutoff_hz=args.cutoff_hz, kappa_prior=args.kappa_prior, prior_sd=args.prior_sd,
                         floor=args.min_excitation, mass_kg=args.mass_kg)
     rec = read_recording(args.recording)
+    truth = read_truth(args.truth, rec.labels) if args.truth else None
     run = run_calibration(rec, settings)
-    truth = read_truth(args.truth) if args.truth else None
     paths = write_outputs(run, args.out, truth)
     cal = run.calibration
     print(f"{rec.path}: {rec.form} form, {rec.samples} rows at {rec.rate_hz:.6g} Hz, {len(rec.labels)} axes; "

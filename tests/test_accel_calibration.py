@@ -86,12 +86,17 @@ def test_output_error_jacobian_against_differences():
     assert_allclose(jac, num, rtol=1e-6, atol=1e-6)
 
 
-def test_a_gain_prior_pulls_the_gain(tmp_path):
+def test_a_gain_prior_is_the_precision_weighted_mean(tmp_path):
+    """With a prior as uncertain as the data, each gain lands between the two, weighted by precision."""
     spec = simulated.Spec(seed=31)
     free, rec = _calibrate(tmp_path, spec)
-    tight, _ = _calibrate(tmp_path, spec, settings=Settings(kappa_prior=14.0, prior_sd=1e-6))
-    assert_allclose(tight.calibration.array.kappa, 14.0, rtol=1e-4)
-    assert np.all(np.abs(free.calibration.array.kappa / rec.truth.kappa - 1) < 0.03)
+    k, sd = free.calibration.array.kappa, free.calibration.sd[:, 0]
+    prior, prior_sd = 14.0, float(np.median(sd)) / 14.0          # relative sd: about the data's own
+    pulled, _ = _calibrate(tmp_path, spec, settings=Settings(kappa_prior=prior, prior_sd=prior_sd))
+    w_data, w_prior = 1 / sd ** 2, 1 / (prior_sd * prior) ** 2
+    assert_allclose(pulled.calibration.array.kappa, (w_data * k + w_prior * prior) / (w_data + w_prior), rtol=1e-9)
+    assert np.all(pulled.calibration.sd[:, 0] < sd)
+    assert np.all(np.abs(k / rec.truth.kappa - 1) < 0.03)
 
 
 def test_memory_is_a_small_multiple_of_the_file(tmp_path):

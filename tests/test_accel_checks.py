@@ -15,17 +15,45 @@ def _verdicts(found):
     return {c.name: c.passed for c in found}
 
 
-def test_model_checks_pass_and_fail_when_broken(monkeypatch):
+def test_model_checks_pass():
     assert all(_verdicts(checks.model_checks()).values())
-    real_h, real_e = checks.point_matrix, checks.mass_properties.force_torque_matrix
-    monkeypatch.setattr(checks, "point_matrix", lambda r: real_h(-np.asarray(r)))
+
+
+def _broken_h(monkeypatch):
+    real = checks.point_matrix
+    monkeypatch.setattr(checks, "point_matrix", lambda r: real(-np.asarray(r)))
+
+
+def _broken_e(monkeypatch):
+    real = checks.mass_properties.force_torque_matrix
     monkeypatch.setattr(checks.mass_properties, "force_torque_matrix",
-                        lambda m, i: real_e(m, i) * np.r_[np.ones(5), 1.01][:, None])
-    monkeypatch.setattr(checks.mass_properties, "IO_2_33", 2985.0)          # the text's unit slip
-    monkeypatch.setattr(checks, "ADXL345_KAPPA", 256 / 9.80665)              # the text's 256 LSB/g
+                        lambda m, i: real(m, i) * np.r_[np.ones(5), 1.01][:, None])
+
+
+def _io_as_printed(monkeypatch):
+    monkeypatch.setattr(checks.mass_properties, "IO_2_33", 2985.0)         # the text's unit slip
+
+
+def _scale_as_printed(monkeypatch):
+    monkeypatch.setattr(checks, "ADXL345_KAPPA", 256 / 9.80665)             # the text's 256 LSB/g
+
+
+@pytest.mark.parametrize("breaks, fails", [
+    (_broken_h, {"accel.point_matrix"}),
+    (_broken_e, {"accel.E_matrix", "accel.E_2_34"}),
+    (_io_as_printed, {"accel.io_2_33", "accel.E_2_34"}),
+    (_scale_as_printed, {"accel.adxl345_scale", "accel.adxl345_scale_as_printed"}),
+], ids=["H", "E", "Io", "ADXL345"])
+def test_model_checks_fail_one_cause_at_a_time(monkeypatch, breaks, fails):
+    breaks(monkeypatch)
     v = _verdicts(checks.model_checks())
-    for name in ("accel.point_matrix", "accel.E_matrix", "accel.E_2_34", "accel.io_2_33", "accel.adxl345_scale"):
-        assert not v[name], name
+    assert {name for name, ok in v.items() if not ok} == fails
+
+
+def test_E_2_34_agreement_follows_the_result(monkeypatch):
+    _broken_e(monkeypatch)
+    record = next(c for c in checks.model_checks() if c.name == "accel.E_2_34")
+    assert record.agreement == "differs"
 
 
 def test_crb_checks_fail_on_an_inefficient_estimate():
@@ -45,6 +73,7 @@ def test_noise_checks_fail_when_broken(small_noise_grid):
     assert all(_verdicts(checks.noise_checks(g)).values())
     off = dataclasses.replace(g, ratio=g.ratio * 1.05)
     assert not _verdicts(checks.noise_checks(off))["accel.fig2_10.vs_crb"]
+    assert _verdicts(checks.noise_checks(dataclasses.replace(g, ratio=g.ratio * 1.005)))["accel.fig2_10.vs_crb"]
     # a simulation whose error stopped falling with n after n = 20 breaks the contour comparison
     flat = g.sigma_e.copy()
     flat[g.ns > 20] = flat[list(g.ns).index(20)]
@@ -59,6 +88,8 @@ def test_position_checks_fail_when_broken():
     bent = grid.sigma_e * (1 + 10 * grid.values[None, :, None] ** 1.5)    # a curve, not a line
     v = _verdicts(checks.position_checks(dataclasses.replace(grid, sigma_e=bent), first, exact))
     assert not v["accel.fig2_11.vs_decomposition"] and not v["accel.fig2_11.first_order"]
+    biased = dataclasses.replace(grid, ratio=grid.ratio * np.r_[1.10, np.ones(len(grid.values) - 1)][None, :, None])
+    assert not _verdicts(checks.position_checks(biased, first, exact))["accel.fig2_11.zero_error_vs_crb"]
     saturated = np.minimum(grid.sigma_e, grid.sigma_e[:, 3:4])            # stops growing at eps_r = 0.06
     assert not _verdicts(checks.position_checks(dataclasses.replace(grid, sigma_e=saturated), first,
                                                 exact))["accel.fig2_11.linearity"]
@@ -82,6 +113,9 @@ def test_calibration_checks_fail_when_broken(own_case, tmp_path):
     bad.z_scores = own_case.z_scores * 5
     v = _verdicts(checks.calibration_checks({"own": bad}))
     assert not any(v.values()), v
+    overstated = copy.copy(own_case)                       # sds ten times too large
+    overstated.z_scores = own_case.z_scores * 0.1
+    assert not _verdicts(checks.calibration_checks({"own": overstated}))["accel.calibration.own.sd_consistency"]
 
 
 def test_subset_checks_fail_when_broken(own_case):

@@ -69,6 +69,16 @@ CASES = {
     "short row": (lambda ls: ls[:50] + [",".join(_cells(ls[50])[:-1])] + ls[51:], "line 51 has 31 cells",
                   "the header has 32"),
     "header only": (lambda ls: ls[:1], "a header but no data rows", ""),
+    "blank line inside": (lambda ls: ls[:30] + [""] + ls[30:], "line 31 is empty, inside the data", "remove it"),
+    "comment mark in a cell": (lambda ls: _set(ls, 12, 3, "0.1#x"), "line 13, column 'z'", "'0.1#x'"),
+    "short first row": (lambda ls: ls[:1] + [",".join(_cells(ls[1])[:-2])] + ls[2:], "line 2 has 30 cells",
+                        "the header has 32"),
+    "too large for float32": (lambda ls: _set(ls, 20, 10, "1e40"), "line 21, column 'z03'", "finite number"),
+    "dead axis": (lambda ls: [ls[0]] + [",".join(_cells(ln)[:14] + ["0"] + _cells(ln)[15:]) for ln in ls[1:]],
+                  "axis z07 reads 0 throughout", "dead or disconnected"),
+    "clipped axis": (lambda ls: [ls[0]] + [",".join(_cells(ln)[:9] + ["511" if 500 <= k < 560 else _cells(ln)[9]]
+                                                    + _cells(ln)[10:]) for k, ln in enumerate(ls[1:])],
+                     "axis z02", "clipped output"),
     "no header": (lambda ls: ls[1:], "missing column(s)", ""),
 }
 
@@ -124,6 +134,35 @@ def test_a_calibrated_C_that_cannot_be_inverted_names_the_states(tmp_path):
     text = str(info.value)
     assert "after calibration" in text and "rank" in text and "cannot see" in text
     assert "pdot" in text and "qr" in text
+
+
+def test_non_utf8_inside_the_data(tmp_path, good_lines):
+    path = tmp_path / "latin1.csv"
+    path.write_bytes(("\n".join(good_lines[:40]) + "\n").encode() + b"0.2,\xe9\n")
+    with pytest.raises(RecordingError, match="line 41 is not UTF-8"):
+        read_recording(path)
+
+
+def test_too_short_a_recording(tmp_path, good_lines):
+    path = _write(tmp_path, good_lines[:11], "short.csv")
+    with pytest.raises(RecordingError, match="10 samples at 200 Hz.*at least"):
+        run_calibration(read_recording(path))
+
+
+@pytest.mark.parametrize("content, words", [(None, "cannot read"), ("{", "not JSON"), ('{"axes": [{}]}', "missing"),
+                                            ("mismatch", "do not match")])
+def test_a_bad_truth_file_is_one_line_before_any_work(tmp_path, good_lines, capsys, content, words):
+    path = _write(tmp_path, good_lines, "good.csv")
+    truth = tmp_path / "truth.json"
+    if content == "mismatch":
+        truth.write_text('{"axes": [{"axis": "z01", "kappa": 1, "bias": 0, "azimuth_deg": 0, "elevation_deg": 0, '
+                         '"x": 0, "y": 0, "z": 0}]}')
+    elif content is not None:
+        truth.write_text(content)
+    assert cli.main(["accel", "calibrate", str(path), "--out", str(tmp_path / "o"), "--truth", str(truth)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--truth" in err[0] and words in err[0], err
+    assert not (tmp_path / "o").exists()
 
 
 def test_a_cutoff_above_nyquist_is_refused(tmp_path, good_lines):

@@ -27,7 +27,8 @@ def test_quick_studies_pass_and_records_are_complete(results):
     for prefix in ("accel.crb.", "accel.fig2_10.", "accel.fig2_11.", "accel.calibration.own.", "accel.subsets."):
         assert any(n.startswith(prefix) for n in names), prefix
     differs = {c.name for c in results.checks if c.agreement == "differs"}
-    assert {"accel.io_2_33", "accel.adxl345_scale"} <= differs
+    assert {"accel.io_2_33", "accel.adxl345_scale_as_printed"} <= differs     # the unit slips of the text
+    assert "accel.adxl345_scale" not in differs                               # its 13.05 is right
 
 
 def test_sections_and_document(results, tmp_path):
@@ -39,7 +40,7 @@ def test_sections_and_document(results, tmp_path):
     html_path, json_path = doc.write(tmp_path / "r")
     html = html_path.read_text()
     assert len(re.findall(r'<img alt="fig\. [0-9.]+"', html)) == 7
-    assert 'id="part-part-ii"' in html and "cannot see" in html
+    assert 'id="part-ii"' in html and "cannot see" in html
     for c in results.checks:
         if c.name.startswith("accel.calibration."):      # one table, a column per recording
             case, quantity = c.name.split(".")[2:]

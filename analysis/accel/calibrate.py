@@ -7,7 +7,7 @@ Steps (docs/accelerometers.md):
    ``models.accel.calibration.body_states``; or, in the states form, as given (low-passed
    only when a cutoff is asked for). The readings pass through the same low-pass. After
    smoothing everything is thinned to no less than 20 samples per cutoff period (so an
-   hour at 1 kHz stays small) and one cutoff period is dropped at each end;
+   hour at 1 kHz stays small) and three cutoff periods are dropped at each end;
 3. the excitation check, the linear phase (3.8)-(3.16), the output-error refinement, and
    the refusal of a calibrated C that cannot be inverted (``models.accel.calibration.fit``);
 4. the estimator M = pinv(C) (2.50) and E M (2.51) with the mass and inertia given.
@@ -26,7 +26,7 @@ from bioflight.analysis.tools.checks import records_json
 from bioflight.models.accel.calibration.body_states import (DEFAULT_CUTOFF_HZ, edge_samples, from_poses,
                                                             lowpass, smooth_columns)
 from bioflight.models.accel.calibration.excitation import EXCITATION_FLOOR
-from bioflight.models.accel.calibration.fit import ExcitationError, calibrate
+from bioflight.models.accel.calibration.fit import ExcitationError, UnresponsiveAxisError, calibrate
 from bioflight.models.accel.estimator import GeometryError, geometry_figures
 from bioflight.models.accel.inertia import INERTIA_2_32, MASS_KG, force_torque_matrix
 from bioflight.models.accel.kinematics import G0, STATES
@@ -36,6 +36,9 @@ __all__ = ["Settings", "CalibrationRun", "run_calibration", "calibration_record"
 
 #: Samples kept per cutoff period after thinning.
 SAMPLES_PER_PERIOD = 20
+#: Cutoff periods dropped at each end (the differences are one-sided there and the filter's
+#: start-up lasts about that long).
+EDGE_PERIODS = 3
 
 
 @dataclass
@@ -91,16 +94,18 @@ def _prepare(rec, settings):
     rate = rec.rate_hz
     cutoff = settings.cutoff_hz
     step = max(1, int(rate // (SAMPLES_PER_PERIOD * cutoff))) if cutoff else 1
+    need = 2 * EDGE_PERIODS * edge_samples(rate, cutoff) + 50 if cutoff else 50
+    if rec.samples < need:
+        raise RecordingError(f"{rec.path}: {rec.samples} samples at {rate:g} Hz; the smoothing drops "
+                             f"{EDGE_PERIODS} cutoff periods at each end, so at least {need} are needed "
+                             "(record longer)")
     try:
         states, how = _states_from(rec, settings, step)
     except ValueError as exc:                   # a cutoff at or above Nyquist
         raise RecordingError(f"{rec.path}: {exc}") from None
     kept_rate = rate / step
-    edge = edge_samples(kept_rate, cutoff) if cutoff else 0
+    edge = EDGE_PERIODS * edge_samples(kept_rate, cutoff) if cutoff else 0
     total = len(states.a)
-    if total - 2 * edge < 50:
-        raise RecordingError(f"{rec.path}: {rec.samples} samples at {rate:g} Hz; after dropping {edge} at each end "
-                             "for the smoothing too few remain (record longer)")
     keep = slice(edge, total - edge)
     states = BodyStates(*(np.ascontiguousarray(v[keep]) for v in (states.a, states.omega, states.alpha,
                                                                   states.g_body)))
@@ -122,7 +127,7 @@ def run_calibration(rec, settings=None):
     try:
         cal = calibrate(states, z, rec.labels, processing["max_lag"], settings.kappa_prior, settings.prior_sd,
                         settings.floor)
-    except ExcitationError as exc:
+    except (ExcitationError, UnresponsiveAxisError) as exc:
         raise RecordingError(f"{rec.path}: {exc}") from None
     except GeometryError as exc:
         raise RecordingError(f"{rec.path}: after calibration, {exc}") from None

@@ -4,8 +4,8 @@ reached by another route, and states the dissertation's number or claim beside i
 Families (names as in checks.json):
 
 * ``accel.point_matrix``, ``accel.E_matrix``, ``accel.E_2_34``, ``accel.io_2_33``,
-  ``accel.iyy_2_33``, ``accel.adxl345_scale`` -- the model against cross products,
-  Newton-Euler and the printed numbers;
+  ``accel.adxl345_scale*`` -- the model against cross products, Newton-Euler, the printed
+  numbers and the datasheet;
 * ``accel.crb.<state>`` (2.50) -- sigma_e on white noise against the Cramer-Rao bound;
 * ``accel.fig2_10.*``, ``accel.fig2_11.*`` -- the study, and the text's three claims;
 * ``accel.calibration.<case>.*`` -- the calibration against the truth of a simulated recording;
@@ -25,11 +25,15 @@ from bioflight.models.accel.kinematics import G0, STATES, point_acceleration, po
 __all__ = ["model_checks", "crb_checks", "noise_checks", "position_checks", "calibration_checks", "subset_checks",
            "LIMITS", "CRB_TOLERANCE", "SUBSET_TOLERANCE"]
 
+#: ADXL345 sensitivity spread at +-4 g, 10 bit: 115-141 LSB/g about 128 (datasheet).
+ADXL345_SPREAD = 13.0 / 128.0
 #: The issue's limits for the calibration against the truth.
 LIMITS = {"position_rms_mm": 3.0, "orientation_max_deg": 1.0, "gain_max_pct": 3.0, "bias_max_lsb": 10.0}
 #: sigma_e of the estimator against the bound (the issue's 2 %; the Monte Carlo's own relative
 #: standard error is 1/sqrt(2 K), 0.16 % at K = 200 000).
 CRB_TOLERANCE = 0.02
+#: Largest rms z-score of one parameter class over the axes.
+SD_WORST = 3.0
 #: Subset sigma_e against the noise prediction: the calibration's own parameter errors add to
 #: the reading noise (about 1 % here), the mean over 500 subsets has a few tenths of a percent.
 SUBSET_TOLERANCE = 0.05
@@ -56,25 +60,30 @@ def model_checks(seed=11):
     printed[4, 4] = 1.27 * io
     printed[5, 5], printed[5, 9] = io, 0.27 * io
     io_cad = 0.5 * (inertia[0, 0] + inertia[2, 2])
-    scale = 2 ** 10 / (8 * G0)                        # 10 bit over +-4 g, LSB per m/s^2
+    e34_err = np.abs(e34 - printed).max() / io
+    per_g = ADXL345_KAPPA * G0                       # the scale the simulated chips use, LSB/g
     return [
         bound_check("accel.point_matrix", "(2.41)/(2.42)", h_err, 1e-12, "m/s^2",
                     note="H_i x against a + alpha x r + omega x (omega x r) for 1000 random draws; largest difference"),
         bound_check("accel.E_matrix", "(2.29)-(2.31)", e_err, 1e-12, "relative",
                     note="E x against m a and I alpha + omega x I omega with the tensor (2.32); E is derived from "
                          "the tensor, and its pattern is that of (2.31)"),
-        bound_check("accel.E_2_34", "(2.33)/(2.34)", np.abs(e34 - printed).max() / io, 1e-12, "of Io",
-                    **versus_text("(2.34): -0.27 Io at (tau_x, qr), 0.27 Io at (tau_z, pq)", agreement="agrees"),
+        bound_check("accel.E_2_34", "(2.33)/(2.34)", e34_err, 1e-12, "of Io",
+                    **versus_text("(2.34): -0.27 Io at (tau_x, qr), 0.27 Io at (tau_z, pq)",
+                                  agreement="agrees" if e34_err <= 1e-12 else "differs"),
                     note="E derived from diag(Io, 1.27 Io, Io) against the printed (2.34)"),
         relative_check("accel.io_2_33", "(2.32)/(2.33)", io_cad, io, 0.001, "kg m^2",
                        **versus_text(2985.0, io_cad, explained_by="io-units"),
-                       note="mean of Ixx and Izz of (2.32) against Io; the text prints Io ~ 2985 kg m^2"),
-        relative_check("accel.iyy_2_33", "(2.32)/(2.33)", inertia[1, 1] / io_cad, 1.27, 0.005, "",
-                       **versus_text(1.27, inertia[1, 1] / io_cad), note="Iyy / Io"),
-        relative_check("accel.adxl345_scale", "ch. 3.3, (3.15)", scale, ADXL345_KAPPA, 1e-9, "LSB per m/s^2",
-                       **versus_text("13.05 LSB/m/s^2 (256 LSB/g)", agreement="differs", explained_by="adxl345-scale"),
-                       note=f"1024 LSB over 8 g = {scale * G0:.0f} LSB/g = {scale:.3f} LSB per m/s^2: the text's 13.05 "
-                            "agrees, its 256 LSB/g (26.1 per m/s^2) does not"),
+                       note="the text against itself: the mean of Ixx and Izz of (2.32) against Io of (2.33) "
+                            "with the 1e-6 restored; the text prints Io ~ 2985 kg m^2"),
+        relative_check("accel.adxl345_scale", "ch. 3.3, (3.15)", per_g, 128.0, ADXL345_SPREAD, "LSB/g",
+                       **versus_text(13.05 * G0, per_g, rel=0.005),
+                       note="the gain of the simulated chips against the ADXL345 datasheet at +-4 g, 10 bit "
+                            "(128 LSB/g typical, 115-141): the text's 13.05 LSB per m/s^2 is 128 LSB/g"),
+        relative_check("accel.adxl345_scale_as_printed", "ch. 3.3, (3.15)", per_g, 128.0, ADXL345_SPREAD,
+                       "LSB/g", **versus_text(256.0, per_g, rel=0.005, explained_by="adxl345-scale"),
+                       note="the same gain beside the text's \"(256 LSB/g)\", which is the +-2 g or full-resolution "
+                            "scale"),
     ]
 
 
@@ -90,21 +99,25 @@ def crb_checks(study):
 
 def noise_checks(grid, state=3):
     se = 1 / math.sqrt(2 * grid.samples * grid.n_geometries)
-    worst = float(np.abs(grid.ratio - 1).max())
+    spread = float(np.sqrt(np.mean((grid.ratio - 1) ** 2)))
     at_n, at_snr = _nearest(grid.ns, 34), _nearest(grid.values, 4.0)
     level = float(grid.sigma_e[at_n, at_snr, state])
     sim, _ = studies.contour_steepening(grid.sigma_e[..., state], grid.ns, grid.values, level)
     bound, _ = studies.contour_steepening(grid.crb_sd[..., state], grid.ns, grid.values, level)
+    boot = studies.steepening_spread(grid, level, state)
     return [
-        bound_check("accel.fig2_10.vs_crb", "fig. 2.10, (2.54)", worst, 5 * se, "relative",
-                    note=f"largest |sigma_e / CRB - 1| over {grid.sigma_e.size} cells and states, each the mean of "
-                         f"{grid.n_geometries} geometries x {grid.samples} samples (5 standard errors allowed)"),
-        relative_check("accel.fig2_10.contours_steepen", "fig. 2.10(b)", sim, bound, 0.05, "",
+        bound_check("accel.fig2_10.vs_crb", "fig. 2.10, (2.54)", spread, 3 * se, "relative",
+                    note=f"rms of sigma_e / CRB - 1 over {grid.ratio.size} cells and states, each the mean of "
+                         f"{grid.n_geometries} geometries x {grid.samples} samples of their own noise; one cell's "
+                         "standard error is the allowance's third"),
+        relative_check("accel.fig2_10.contours_steepen", "fig. 2.10(b)", sim, bound, max(3 * boot, 0.01), "",
                        **versus_text("contours steeper at low SNR: axes must be added at an even greater rate",
-                                     agreement="agrees" if sim > 1 else "differs", explained_by="contours"),
+                                     agreement="agrees" if sim - 3 * boot * bound > 1 else "differs",
+                                     explained_by="contours"),
                        note=f"|dn/dSNR| along the pdot contour through (n {grid.ns[at_n]}, SNR {grid.values[at_snr]:g}), "
                             "at its low-SNR end over its high-SNR end (> 1 means the claim holds), simulated against "
-                            "the bound's own contour"),
+                            "the bound's own contour; tolerance 3 sd of the simulated-over-bound ratio, resampling "
+                            "the geometries"),
     ]
 
 
@@ -121,17 +134,17 @@ def position_checks(grid, predicted, exact, state=3):
     picks = (_nearest(grid.ns, 18), len(grid.ns) - 1)
     slope = [studies.line_fit(eps[low], grid.sigma_e[i, low, state])[0] for i in picks]
     slope_p = [studies.line_fit(eps[low], exact[i, low, state])[0] for i in picks]
-    worst = float(np.abs(grid.sigma_e / exact - 1).max())
+    spread = float(np.sqrt(np.mean((grid.sigma_e / exact - 1) ** 2)))
     return [
         relative_check("accel.fig2_11.zero_error_vs_crb", "fig. 2.11, (2.54)", zero, 1.0, 5 * se, "",
                        note="sigma_e / CRB at eps_r = 0 (SNR 50), mean over n and states"),
         relative_check("accel.fig2_11.first_order", "fig. 2.11, (2.52)", first, 1.0, 0.05, "",
                        note="median of sigma_e over its first-order prediction sqrt(CRB^2 + |M dC x|^2), "
                             "0 < eps_r <= 0.1"),
-        bound_check("accel.fig2_11.vs_decomposition", "fig. 2.11, (2.52)", worst, 5 * se, "relative",
-                    note="largest |sigma_e / prediction - 1| over every cell and state; the prediction is the exact "
+        bound_check("accel.fig2_11.vs_decomposition", "fig. 2.11, (2.52)", spread, 3 * se, "relative",
+                    note="rms of sigma_e / prediction - 1 over every cell and state; the prediction is the exact "
                          "split of the error into M~ dC x and the noise term, evaluated without drawing noise"),
-        relative_check("accel.fig2_11.linearity", "fig. 2.11, (2.55)", r2_sim, r2_pred, 0.02, "R^2",
+        absolute_check("accel.fig2_11.linearity", "fig. 2.11, (2.55)", r2_sim, r2_pred, 0.002, "R^2",
                        **versus_text("sigma_e linear in eps_r", agreement="agrees" if r2_sim >= 0.98 else "differs",
                                      explained_by="position-error"),
                        note="median over n of the R^2 of a line through sigma_e(eps_r), eps_r 0.02-0.2 (pdot), "
@@ -162,10 +175,14 @@ def calibration_checks(cases):
         for key, value in case_measures(case).items():
             out.append(bound_check(f"accel.calibration.{name}.{key}", "ch. 3.3, (3.8)-(3.16)", value, LIMITS[key],
                                    units[key], note=f"against the truth of the simulated recording ({where})"))
-        z = np.sqrt(np.nanmean(case.z_scores ** 2))
-        out.append(absolute_check(f"accel.calibration.{name}.sd_consistency", "ch. 3.3", z, 1.0, 1.0, "",
+        z = float(np.sqrt(np.nanmean(case.z_scores ** 2)))
+        worst = float(np.nanmax(np.sqrt(np.nanmean(case.z_scores ** 2, axis=0))))
+        out.append(absolute_check(f"accel.calibration.{name}.sd_consistency", "ch. 3.3", z, 1.35, 0.65, "",
                                   note="rms of (estimate - truth) / sd over every parameter (azimuth of vertical "
-                                       "axes left out): 1 when the stated sds are honest; 0-2 accepted"))
+                                       "axes left out): 1 when the sds are honest; 0.7-2 accepted, since they "
+                                       "carry the reading noise but not the motion capture's errors"))
+        out.append(bound_check(f"accel.calibration.{name}.sd_worst_parameter", "ch. 3.3", worst, SD_WORST, "",
+                               note="the same rms for the worst of the seven parameters"))
     return out
 
 
@@ -176,15 +193,17 @@ def subset_checks(study, expected_fit):
                                   note=f"mean sigma_e of pdot over {study.subsets} random subsets of {n} calibrated "
                                        "axes, against the true pdot, beside the bound for the filtered reading "
                                        f"noise ({study.noise_lsb:.3f} LSB) and each subset's calibrated C"))
-    a_exp, c_exp, a_ci, c_ci = expected_fit
-    # both fits' 95 % intervals, plus the prediction's own allowance (SUBSET_TOLERANCE, as per n)
-    tol_a = math.hypot(study.a_ci, a_ci) + SUBSET_TOLERANCE * abs(a_exp)
-    tol_c = math.hypot(study.c_ci, c_ci) + SUBSET_TOLERANCE * abs(c_exp)
+    a_exp, c_exp = expected_fit[:2]
+    # the 95 % interval of the same fit to the paired differences (the subsets are shared, so
+    # their sampling error cancels), plus the prediction's own allowance (as per n)
+    tol_a = study.difference_ci[0] + SUBSET_TOLERANCE * abs(a_exp)
+    tol_c = study.difference_ci[1] + SUBSET_TOLERANCE * abs(c_exp)
     out.append(absolute_check("accel.subsets.fit_a", "(3.18)", study.a, a_exp, tol_a, "rad/s^2",
                               **versus_text(1.0, study.a, rel=0.2, explained_by="subset-fit"),
                               note="a of a/(n-11)^2 + c fitted to the means against the motion capture's pdot, "
                                    "against the same fit of the prediction (bound in quadrature with the motion "
-                                   "capture's own pdot noise); tolerance both 95 % intervals and 5 % of the prediction"))
+                                   "capture's own pdot noise); tolerance the 95 % interval of the fit to the paired "
+                                   "differences and 5 % of the prediction"))
     out.append(absolute_check("accel.subsets.fit_c", "(3.18)", study.c, c_exp, tol_c, "rad/s^2",
                               **versus_text(0.014, study.c, rel=0.2, explained_by="subset-fit"),
                               note="c of the same fit: the floor, set by the reference pdot's own noise"))

@@ -122,7 +122,8 @@ def noise_contours(grid, state=3, title=""):
     left.set_ylabel("SNR")
     left.set_title("sigma_e (solid) and the CRB (dotted)", fontsize=9)
     se = 1 / np.sqrt(2 * grid.samples * grid.n_geometries)
-    right.plot(n, grid.ratio[:, 0, state], marker=".", lw=0.8, color="C0", label="mean of sigma_e / CRB")
+    for k, j in enumerate(sorted({0, len(snr) // 2, len(snr) - 1})):
+        right.plot(n, grid.ratio[:, j, state], marker=".", lw=0.8, color=f"C{k}", label=f"SNR {snr[j]:g}")
     right.axhspan(1 - 2 * se, 1 + 2 * se, color="C2", alpha=0.15, label="1 +- 2 standard errors")
     right.axhline(1, color="0.3", lw=0.8)
     right.set_xlabel("axes n")

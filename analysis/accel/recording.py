@@ -14,7 +14,6 @@ names the file, the line or column and what was expected.
 
 import re
 from dataclasses import dataclass
-from itertools import islice
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +21,7 @@ import numpy as np
 from bioflight.analysis.tools.errors import BioflightError
 
 __all__ = ["RecordingError", "Recording", "read_recording", "write_recording", "FORMS", "MIN_AXES",
-           "QUATERNION_TOLERANCE", "SAMPLING_TOLERANCE"]
+           "QUATERNION_TOLERANCE", "SAMPLING_TOLERANCE", "CLIPPED_SHARE", "CLIPPED_RUN"]
 
 FORMS = {"mocap": ("t", "x", "y", "z", "qw", "qx", "qy", "qz"),
          "states": ("t", "ax", "ay", "az", "p", "q", "r", "pdot", "qdot", "rdot", "gx", "gy", "gz")}
@@ -110,19 +109,61 @@ def _count_rows(path):
     return rows + (last != b"\n")
 
 
-def _parse_error(path, exc, before, names):
-    """numpy's parse error as one line; ``before`` data rows preceded the chunk."""
+def _parse_error(path, exc, first_line, names):
+    """numpy's conversion error as one line; ``first_line`` is the file line of the chunk's first row."""
     text = str(exc)
     bad = re.search(r"could not convert string '([^']*)' to \w+ at row (\d+), column (\d+)", text)
-    if bad:                                  # numpy counts this row from 0 and the column from 1
-        cell, line, col = bad.group(1), before + int(bad.group(2)) + 2, int(bad.group(3))
+    if bad:                                  # numpy counts the row from 0 and the column from 1
+        cell, line, col = bad.group(1), first_line + int(bad.group(2)), int(bad.group(3))
         what = "an empty cell" if not cell.strip() else f"{cell!r}"
         return RecordingError(f"{path}: line {line}, column {names[col - 1]!r}: {what} where a number was expected")
-    changed = re.search(r"number of columns changed from (\d+) to (\d+) at row (\d+)", text)
-    if changed:                              # and this one from 1
-        line = before + int(changed.group(3)) + 1
-        return RecordingError(f"{path}: line {line} has {changed.group(2)} cells; the header has {len(names)}")
-    return RecordingError(f"{path}: rows after line {before + 1}: {text.splitlines()[0]}")
+    return RecordingError(f"{path}: lines {first_line}-{first_line + _CHUNK - 1}: {text.splitlines()[0]}")
+
+
+def _first_bad_line(path):
+    """The number of the first line that is not UTF-8 (read as bytes)."""
+    with open(path, "rb") as f:
+        for number, raw in enumerate(f, 1):
+            try:
+                raw.decode("utf-8")
+            except UnicodeDecodeError:
+                return number
+    return None
+
+
+def _lines(path, f, names):
+    """Chunks of (first line number, data lines) after the header; every line is checked for
+    its cell count, and an empty line is allowed only at the end of the file."""
+    number, blank_at, chunk, first = 1, None, [], 2
+    width = len(names)
+    while True:
+        try:
+            line = f.readline()
+        except UnicodeDecodeError:
+            raise RecordingError(f"{path}: line {_first_bad_line(path)} is not UTF-8 text") from None
+        if not line:
+            break
+        number += 1
+        if not line.strip():
+            blank_at = blank_at or number
+            continue
+        if blank_at:
+            raise RecordingError(f"{path}: line {blank_at} is empty, inside the data; remove it")
+        cells = line.count(",") + 1
+        if cells != width:
+            raise RecordingError(f"{path}: line {number} has {cells} cells; the header has {width}")
+        if not chunk:
+            first = number
+        chunk.append(line)
+        if len(chunk) == _CHUNK:
+            yield first, chunk
+            chunk = []
+    if chunk:
+        yield first, chunk
+
+
+#: Largest magnitude a float32 column holds.
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 
 def read_recording(path):
@@ -136,7 +177,9 @@ def read_recording(path):
         try:
             first = f.readline()
         except UnicodeDecodeError:
-            raise RecordingError(f"{path}: not a text file (not UTF-8)") from None
+            bad = _first_bad_line(path)
+            raise RecordingError(f"{path}: not a text file (not UTF-8)" if bad == 1 else
+                                 f"{path}: line {bad} is not UTF-8 text") from None
         if not first.strip():
             raise RecordingError(f"{path}: empty file; expected a header row and data rows")
         form, names = _header(path, first)
@@ -146,25 +189,22 @@ def read_recording(path):
         t = np.empty(rows)
         data = np.empty((rows, len(names) - 1), dtype=np.float32)
         k = 0
-        while k < rows:
-            lines = list(islice(f, _CHUNK))
-            lines = [ln for ln in lines if ln.strip()]
-            if not lines:
-                break
+        for first_line, lines in _lines(path, f, names):
             try:
-                chunk = np.loadtxt(lines, delimiter=",", ndmin=2, dtype=float)
-            except (ValueError, UnicodeDecodeError) as exc:
-                raise _parse_error(path, exc, k, names) from None
-            if chunk.shape[1] != len(names):
-                raise RecordingError(f"{path}: line {k + 2} has {chunk.shape[1]} cells; the header has {len(names)}")
-            bad = ~np.isfinite(chunk)
+                chunk = np.loadtxt(lines, delimiter=",", ndmin=2, dtype=float, comments=None)
+            except ValueError as exc:
+                raise _parse_error(path, exc, first_line, names) from None
+            bad = ~np.isfinite(chunk) | (np.abs(chunk) > _FLOAT32_MAX)
+            bad[:, 0] = ~np.isfinite(chunk[:, 0])          # time is kept in float64
             if bad.any():
                 r, c = np.argwhere(bad)[0]
-                raise RecordingError(f"{path}: line {k + r + 2}, column {names[c]!r}: {chunk[r, c]!r} where a "
-                                     "finite number was expected")
+                raise RecordingError(f"{path}: line {first_line + r}, column {names[c]!r}: {chunk[r, c]!r} where "
+                                     "a finite number was expected")
             t[k:k + len(chunk)] = chunk[:, 0]
             data[k:k + len(chunk)] = chunk[:, 1:]
             k += len(chunk)
+        if k == 0:
+            raise RecordingError(f"{path}: a header but no data rows")
         t, data = t[:k], data[:k]
     _check_time(path, t)
     fixed = FORMS[form]
@@ -172,7 +212,38 @@ def read_recording(path):
     rec = Recording(path, form, t, columns, data[:, len(fixed) - 1:], tuple(names[len(fixed):]))
     if form == "mocap":
         _check_quaternions(path, rec)
+    _check_axes(path, rec)
     return rec
+
+
+#: An axis whose extreme value holds for this many samples in a row, and for this share of
+#: the recording, is clipped (noise makes an unclipped extreme brief).
+CLIPPED_RUN = 10
+CLIPPED_SHARE = 0.005
+
+
+def _longest_run(mask):
+    if not mask.any():
+        return 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.view(np.int8), [0]])))
+    return int((edges[1::2] - edges[::2]).max())
+
+
+def _check_axes(path, rec):
+    """Refuse an axis that does not move, or that sits at its extreme (a clipped output)."""
+    z = rec.readings
+    for j, label in enumerate(rec.labels):
+        col = z[:, j]
+        lo, hi = float(col.min()), float(col.max())
+        if lo == hi:
+            raise RecordingError(f"{path}: axis {label} reads {lo:g} throughout; expected an output that follows "
+                                 "the motion (a dead or disconnected axis?)")
+        for value, side in ((hi, "top"), (lo, "bottom")):
+            at = col == value
+            share = float(np.mean(at))
+            if share > CLIPPED_SHARE and _longest_run(at) >= CLIPPED_RUN:
+                raise RecordingError(f"{path}: axis {label}: {100 * share:.1f} % of readings sit at its {side} "
+                                     f"value {value:g}, as a clipped output does; record within the part's range")
 
 
 def _check_time(path, t):

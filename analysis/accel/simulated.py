@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bioflight.analysis.accel.recording import write_recording
+from bioflight.analysis.accel.recording import RecordingError, write_recording
 from bioflight.analysis.tools.checks import records_json
 from bioflight.models.accel import geometry
 from bioflight.models.accel.array import SensorArray
@@ -32,6 +32,7 @@ class Spec:
     rate_hz: float = 200.0
     geometry: str = "quadrotor"
     excitation: str = "hand"
+    noise_lsb: float = 0.75
 
 
 def make(spec):
@@ -43,7 +44,7 @@ def make(spec):
         keep = motion.amplitude[3].copy()   # every channel but roll still
         motion.amplitude[:] = 0.0
         motion.amplitude[3] = keep
-    return simulate(truth, motion, spec.duration_s, spec.rate_hz, rng)
+    return simulate(truth, motion, spec.duration_s, spec.rate_hz, rng, noise_lsb=spec.noise_lsb)
 
 
 def write(path, rec, form="mocap", spec=None):
@@ -66,9 +67,24 @@ def write(path, rec, form="mocap", spec=None):
     return path, truth_path
 
 
-def read_truth(path):
-    """The SensorArray of a truth JSON written by :func:`write`."""
-    axes = json.loads(Path(path).read_text())["axes"]
-    return SensorArray([a["kappa"] for a in axes], [a["bias"] for a in axes],
-                       np.radians([a["azimuth_deg"] for a in axes]), np.radians([a["elevation_deg"] for a in axes]),
-                       [[a["x"], a["y"], a["z"]] for a in axes], tuple(a["axis"] for a in axes))
+def read_truth(path, labels=None):
+    """The SensorArray of a truth JSON written by :func:`write`; ``labels`` (the recording's axes)
+    must match. Problems are one-line RecordingErrors."""
+    path = Path(path)
+    try:
+        axes = json.loads(path.read_text(encoding="utf-8"))["axes"]
+        truth = SensorArray([a["kappa"] for a in axes], [a["bias"] for a in axes],
+                            np.radians([a["azimuth_deg"] for a in axes]),
+                            np.radians([a["elevation_deg"] for a in axes]),
+                            [[a["x"], a["y"], a["z"]] for a in axes], tuple(a["axis"] for a in axes))
+    except OSError as exc:
+        raise RecordingError(f"--truth {path}: cannot read ({exc.strerror})") from None
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise RecordingError(f"--truth {path}: not JSON ({str(exc).splitlines()[0]})") from None
+    except (KeyError, TypeError) as exc:
+        raise RecordingError(f"--truth {path}: expected an 'axes' list of records with axis, kappa, bias, "
+                             f"azimuth_deg, elevation_deg, x, y, z (missing {exc})") from None
+    if labels is not None and tuple(labels) != truth.labels:
+        raise RecordingError(f"--truth {path}: its axes {', '.join(truth.labels[:3])}... do not match the "
+                             f"recording's {', '.join(labels[:3])}... ({truth.n} against {len(labels)})")
+    return truth

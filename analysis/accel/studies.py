@@ -64,7 +64,7 @@ def position_predictions(grid, n_geometries, samples, seed):
     for g in range(n_geometries):
         pool = simulation.random_geometry(max(grid.ns), rng)
         x = simulation.multisine_motion(t, rng)
-        rng.standard_normal((samples, max(grid.ns)))            # keep the stream in step with the grid
+        rng.standard_normal((len(grid.values), samples, max(grid.ns)))     # keep the stream in step with the grid
         for i, n in enumerate(grid.ns):
             sub = pool.subset(np.arange(n))
             c = sub.measurement_matrix()
@@ -174,10 +174,12 @@ class SubsetStudy:
     reference_noise: float      # rms of the motion capture's pdot about the true pdot (rad/s^2)
     predicted: np.ndarray       # mean of sqrt(bound^2 + reference_noise^2): the prediction against the mocap pdot
     expected_fit: tuple         # (a, c, a 95 %, c 95 %) of the same fit to ``predicted``
+    difference_ci: tuple        # 95 % half-widths of the fit to the paired differences mean - predicted
 
 
-def _filtered_noise(case, noise_lsb=0.75):
-    """sd of white reading noise (plus quantisation) after the recording's low-pass."""
+def _filtered_noise(case):
+    """sd of the recording's white reading noise (plus quantisation) after its low-pass."""
+    noise_lsb = case.spec.noise_lsb
     p = case.run.processing
     rate, fc = p["rate_hz"], case.run.settings.cutoff_hz
     sos = butter(4, fc, fs=rate, output="sos")
@@ -213,7 +215,7 @@ def subset_study(case, subsets=500, ns=range(13, 25), seed=318):
     noise = _filtered_noise(case)
     ns = np.asarray(list(ns))
     ref_noise = float(np.sqrt(np.mean((ref - true) ** 2)))
-    mean, sd, mean_true, pred, pred_ref = (np.zeros(len(ns)) for _ in range(5))
+    mean, sd, mean_true, pred, pred_ref, diff_sd = (np.zeros(len(ns)) for _ in range(6))
     k = len(y)
     for i, n in enumerate(ns):
         err, err_true, p, pr = [], [], [], []
@@ -230,11 +232,19 @@ def subset_study(case, subsets=500, ns=range(13, 25), seed=318):
             pr.append(math.hypot(p[-1], ref_noise))
         mean[i], sd[i], mean_true[i], pred[i] = np.mean(err), np.std(err, ddof=1), np.mean(err_true), np.mean(p)
         pred_ref[i] = np.mean(pr)
-    se = sd / math.sqrt(subsets)
+        diff_sd[i] = np.std(np.subtract(err, pr), ddof=1)
+    # each mean's standard error: the spread over subsets, and the sampling error of one sigma_e
+    # from K filtered samples (about K 2 fc / fs independent ones), which remains at n = 24 where
+    # there is a single subset
+    p = run.processing
+    k_eff = k * min(1.0, 2 * run.settings.cutoff_hz * p["thinning"] / p["rate_hz"]) if run.settings.cutoff_hz else k
+    sampling = mean / math.sqrt(2 * k_eff)
+    se = np.sqrt(sd ** 2 / subsets + sampling ** 2)
     a, c, a_ci, c_ci, chi2 = fit_3_18(ns, mean, se)
     expected = fit_3_18(ns, pred_ref, se)[:4]
+    diff = fit_3_18(ns, mean - pred_ref, np.sqrt(diff_sd ** 2 / subsets + sampling ** 2))
     return SubsetStudy(ns, mean, sd, mean_true, pred, a, c, a_ci, c_ci, chi2, subsets, noise, ref_noise, pred_ref,
-                       expected)
+                       expected, diff[2:4])
 
 
 # --------------------------------------------------------------------------- claims of ch. 2.2.2
@@ -264,6 +274,21 @@ def contour_steepening(sigma, ns, snrs, level):
     slope_lo = abs((n_req[lo[1]] - n_req[lo[0]]) / (snrs[lo[1]] - snrs[lo[0]]))
     slope_hi = abs((n_req[hi[1]] - n_req[hi[0]]) / (snrs[hi[1]] - snrs[hi[0]]))
     return float(slope_lo / slope_hi), n_req
+
+
+def steepening_spread(grid, level, state=3, resamples=200, seed=210):
+    """Relative sd of (simulated steepening / the bound's) when the geometries are resampled
+    (bootstrap): how precisely the grid decides the contour claim."""
+    rng = np.random.default_rng(seed)
+    g = grid.per_geometry.shape[0]
+    out = []
+    for _ in range(resamples):
+        pick = rng.integers(0, g, g)
+        sim, _ = contour_steepening(grid.per_geometry[pick].mean(0)[..., state], grid.ns, grid.values, level)
+        bound, _ = contour_steepening(grid.per_geometry_crb[pick].mean(0)[..., state], grid.ns, grid.values, level)
+        if np.isfinite(sim) and np.isfinite(bound):
+            out.append(sim / bound)
+    return float(np.std(out, ddof=1)) if len(out) > 10 else float("inf")
 
 
 def line_fit(x, y):

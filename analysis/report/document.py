@@ -12,6 +12,7 @@ that banner. Nothing that reads checks.json can take an old verdict for a curren
 
 import datetime as _dt
 import os
+import re
 import shutil
 import tempfile
 from dataclasses import dataclass, field
@@ -102,7 +103,7 @@ class Document:
         toc, body, part = [], [], None
         for k, (a, t, b, p) in enumerate(self.sections, 1):
             if p != part and p:
-                slug = "part-" + "".join(ch if ch.isalnum() else "-" for ch in p.lower())
+                slug = re.sub(r"[^a-z0-9]+", "-", p.lower().split("(")[0]).strip("-")
                 toc.append(f'<li class=part><a href="#{slug}"><b>{esc(p)}</b></a></li>')
                 body.append(f'<h1 class=part id="{slug}">{esc(p)}</h1>\n')
             part = p

@@ -14,7 +14,7 @@ as (3.3) says, where (3.4) and the text say 18.2.
 
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from numbers import Real
 
 import numpy as np

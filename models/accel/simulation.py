@@ -108,6 +108,8 @@ class Grid:
     ratio: np.ndarray        # mean over geometries of sigma_e / bound (relative se 1/sqrt(2 K G) on noise)
     n_geometries: int
     samples: int
+    per_geometry: np.ndarray = None     # (G, len(ns), len(values), 12) sigma_e of each geometry
+    per_geometry_crb: np.ndarray = None
 
 
 def _grid(ns, values, kind, n_geometries, samples, seed, snr=50.0, duration_s=10.0):
@@ -118,15 +120,15 @@ def _grid(ns, values, kind, n_geometries, samples, seed, snr=50.0, duration_s=10
     for g in range(n_geometries):
         pool = random_geometry(max(ns), rng)
         x = multisine_motion(t, rng)
-        noise = rng.standard_normal((samples, max(ns)))
+        noise = rng.standard_normal((len(values), samples, max(ns)))      # its own draw for every column
         for i, n in enumerate(ns):
             sub = pool.subset(np.arange(n))
             for j, v in enumerate(values):
-                case = (run_case(sub, x, v, 0.0, rng, noise[:, :n]) if kind == "snr"
-                        else run_case(sub, x, snr, v, np.random.default_rng([seed, g, i]), noise[:, :n]))
+                case = (run_case(sub, x, v, 0.0, rng, noise[j, :, :n]) if kind == "snr"
+                        else run_case(sub, x, snr, v, np.random.default_rng([seed, g, i]), noise[j, :, :n]))
                 out[g, i, j], bound[g, i, j] = case.sigma_e, case.crb_sd
     return Grid(np.asarray(ns), np.asarray(values, dtype=float), out.mean(0), bound.mean(0), out.std(0, ddof=1),
-                (out / bound).mean(0), n_geometries, samples)
+                (out / bound).mean(0), n_geometries, samples, out, bound)
 
 
 def noise_grid(ns, snrs, n_geometries=20, samples=2000, seed=2015):

@@ -59,7 +59,7 @@ error 1/sqrt(2K) = {100 * crb['relative_se']:.2g} %). For equal noise the least-
 (C^T C)^-1 s^2; the issue asks for 2 %.</p>
 {crb_rows}
 {checks_table(_pick(res.checks, "accel.point_matrix") + _pick(res.checks, "accel.E_") + _pick(res.checks, "accel.io_")
-              + _pick(res.checks, "accel.iyy") + _pick(res.checks, "accel.adxl345"))}
+              + _pick(res.checks, "accel.adxl345"))}
 <details><summary>The twelve bound records</summary>{checks_table(_pick(res.checks, "accel.crb."))}</details>"""
 
 
@@ -82,8 +82,7 @@ fig. 2.9 (rad/s^2); the records cover all twelve states.</p>
 {figure_html(plots.fig_2_9(*res.fig_2_9), "fig. 2.9", "true and estimated roll angular acceleration in the "
              "four conditions of fig. 2.9 (one random geometry)")}
 {figure_html(plots.noise_contours(g), "fig. 2.10", "sigma_e of pdot over n and SNR (solid) and the bound (dotted); "
-             "right: their ratio, which the bound predicts to be 1 (the same noise draws, scaled, serve every SNR, so "
-             "the ratio does not depend on it)")}
+             "right: their ratio at three SNRs, which the bound predicts to be 1 (every cell draws its own noise)")}
 <p>sigma_e / CRB over the whole grid (pdot): {ratio.min():.4f} to {ratio.max():.4f}.</p>
 {figure_html(plots.position_error_lines(p, res.position_first_order, res.position_exact), "fig. 2.11",
              "sigma_e of pdot against eps_r at SNR 50 for five array sizes (mean over the geometries; at n = 14 a "

@@ -13,7 +13,16 @@ from bioflight.models.accel.calibration.output_error import apply_prior, predict
 from bioflight.models.accel.estimator import estimator
 from bioflight.models.accel.kinematics import STATES, regressors, specific_state
 
-__all__ = ["Calibration", "ExcitationError", "calibrate", "matrix_uncertainty"]
+__all__ = ["Calibration", "ExcitationError", "UnresponsiveAxisError", "calibrate", "matrix_uncertainty",
+           "RESPONSE_RATIO"]
+
+
+#: An axis whose gain is not this many standard deviations above zero does not respond.
+RESPONSE_RATIO = 10.0
+
+
+class UnresponsiveAxisError(ValueError):
+    """An axis whose reading does not follow the motion (dead, disconnected, or noise only)."""
 
 
 class ExcitationError(ValueError):
@@ -70,6 +79,10 @@ def calibrate(states, readings, labels=None, max_lag=0, kappa_prior=None, prior_
         fits.append(apply_prior(fit, kappa_prior, prior_sd) if kappa_prior is not None else fit)
     refined = SensorArray.from_parameters(np.array([f.rho for f in fits]), lin.labels)
     sd = np.array([f.sd for f in fits])
+    for label, kappa, kappa_sd in zip(lin.labels, refined.kappa, sd[:, 0]):
+        if not kappa > RESPONSE_RATIO * kappa_sd:
+            raise UnresponsiveAxisError(f"axis {label} does not follow the motion: gain {kappa:.3g} +- "
+                                        f"{kappa_sd:.2g} (needs more than {RESPONSE_RATIO:g} sd)")
     m = estimator(refined.measurement_matrix(), "calibrated array", uncertainty=matrix_uncertainty(refined, sd))
     fitted = np.column_stack([predict(f.rho, xi) for f in fits])
     return Calibration(refined, sd, lin, np.array([f.residual_rms for f in fits]),

@@ -100,9 +100,10 @@ def refine_axis(z, xi, start, max_lag=0):
 
 def apply_prior(fit, kappa0, rel_sd):
     """Combine a fit with a Gaussian prior kappa ~ N(kappa0, (rel_sd kappa0)^2): the update of
-    the fit's Gaussian approximation (the other parameters move through their correlation with kappa)."""
+    the fit's Gaussian approximation (the other parameters move through their correlation with kappa).
+    ``residual_rms`` stays that of the fit to the data."""
     var = (rel_sd * kappa0) ** 2
     gain = fit.cov[:, 0] / (fit.cov[0, 0] + var)
-    rho = fit.rho + gain * (kappa0 - fit.rho[0])
+    rho = _canonical(fit.rho + gain * (kappa0 - fit.rho[0]))
     cov = fit.cov - np.outer(gain, fit.cov[0])
     return AxisFit(rho, np.sqrt(np.diag(cov)), fit.residual_rms, fit.evaluations, cov)
