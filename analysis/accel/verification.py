@@ -4,6 +4,7 @@ import time
 from dataclasses import dataclass, field
 
 from bioflight.analysis.accel import checks, studies
+from bioflight.analysis.devices import adxl335
 
 __all__ = ["AccelResults", "accel_study"]
 
@@ -18,6 +19,7 @@ class AccelResults:
     calibration: dict
     subsets: object
     fig_2_9: tuple
+    adxl335: list
     checks: list
     timings: dict = field(default_factory=dict)
 
@@ -43,7 +45,9 @@ def accel_study(progress=None, quick=False):
     cal = timed("calibration of four simulated recordings",
                 lambda: studies.calibration_study(cutoffs=() if quick else (4.0, 6.0, 8.0, 10.0, 14.0)))
     subsets = timed("subset study (3.17)/(3.18)", lambda: studies.subset_study(cal["own"], subsets=60 if quick else 500))
-    found = (checks.model_checks() + checks.crb_checks(crb) + checks.noise_checks(noise)
+    device = timed("ADXL335 model bench", adxl335.checks)
+    found = (checks.model_checks() + device + checks.crb_checks(crb) + checks.noise_checks(noise)
              + checks.position_checks(position, first, exact) + checks.calibration_checks(cal)
              + checks.subset_checks(subsets, subsets.expected_fit))
-    return AccelResults(crb, noise, position, first, exact, cal, subsets, studies.fig_2_9_traces(), found, timings)
+    return AccelResults(crb, noise, position, first, exact, cal, subsets, studies.fig_2_9_traces(), device, found,
+                        timings)

@@ -4,10 +4,11 @@ import numpy as np
 
 from bioflight.analysis.tools.paths import MODELS_LIB_DIR, STAGES_DIR
 
-__all__ = ["ISL_LIB", "TSL_LIB", "STAGES_LIB", "header", "slope", "crossing"]
+__all__ = ["ISL_LIB", "TSL_LIB", "ADXL_LIB", "STAGES_LIB", "header", "slope", "crossing"]
 
 ISL_LIB = MODELS_LIB_DIR / "isl28208.lib"
 TSL_LIB = MODELS_LIB_DIR / "tsl14s.lib"
+ADXL_LIB = MODELS_LIB_DIR / "adxl335.lib"
 STAGES_LIB = STAGES_DIR / "stages.lib"
 
 

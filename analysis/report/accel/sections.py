@@ -33,6 +33,26 @@ def _flat_board_refusal():
     return "(accepted: no refusal)"
 
 
+def _board_design_html():
+    from bioflight.analysis.accel import board_design as bd
+    xy, z = bd.axis_noise_adxl335()
+    cands = bd.candidates()
+    cols = ("ax", "az", "pdot", "qdot", "rdot", "p2", "pq")
+    rows = "".join(f"<tr><td class=l>{esc(c.name)}</td><td>{c.array.n}</td><td>{c.rank}</td>"
+                   + "".join(f"<td>{fmt(c.sd[s], 3)}</td>" for s in cols)
+                   + f"<td class=l>{esc('; '.join(c.unseen) or '-')}</td></tr>" for c in cands)
+    bias = bd.reduced_bias()
+    return f"""<h3>Toward the analog estimator board: which arrangement</h3>
+<p>The bound's standard deviation of each state for four arrangements (<code>analysis/accel/board_design.py</code>):
+ADXL335s with 0.1 uF (50 Hz; {xy:.3g} m/s^2 rms on x and y, {z:.3g} on z, from the model), and the stand-in for the
+dissertation's eight ADXL345s ({bd.ADXL345_NOISE:.3g} m/s^2 rms). Units: m/s^2 for a, rad/s^2 for the angular
+accelerations, rad^2/s^2 for the rate products. A flat board cannot see every state; its reduced estimator keeps
+nine and folds qr into pdot and -pr into qdot, an error of up to {bias['pdot']:.2g} rad/s^2 at
+{bd.FLIGHT_RATES['q']:g} rad/s of pitch and {bd.FLIGHT_RATES['r']:g} rad/s of yaw (assumed rates).</p>
+<table><tr><th class=l>arrangement</th><th>axes</th><th>rank</th>{''.join(f'<th>{c}</th>' for c in cols)}
+<th class=l>cannot see</th></tr>{rows}</table>"""
+
+
 def model_section(res):
     geo = geometry_figures(quadrotor_chips())
     gains = rows_table([(s, u, g) for s, u, g in zip(STATES, STATE_UNITS, geo.noise_gain)],
@@ -60,7 +80,15 @@ error 1/sqrt(2K) = {100 * crb['relative_se']:.2g} %). For equal noise the least-
 {crb_rows}
 {checks_table(_pick(res.checks, "accel.point_matrix") + _pick(res.checks, "accel.E_") + _pick(res.checks, "accel.io_")
               + _pick(res.checks, "accel.adxl345"))}
-<details><summary>The twelve bound records</summary>{checks_table(_pick(res.checks, "accel.crb."))}</details>"""
+<details><summary>The twelve bound records</summary>{checks_table(_pick(res.checks, "accel.crb."))}</details>
+<h3>The ADXL335 model, for the analog estimator board</h3>
+<p><code>spice/models/adxl335.lib</code>: a behavioural model of the analog, ratiometric part the daughterboard will
+use (the ADXL345 of ch. 3.3 is digital). Each axis clamps at its full scale, has an internal pole, scales about
+VS/2 by 0.1 VS per g, adds its noise and drives its pin through 32 kOhm, which with the user's capacitor sets the
+bandwidth. Every figure is measured back from a simulation bench (<code>analysis/devices/adxl335.py</code>);
+noise, poles, full scale and swing are assumptions, named in the library.</p>
+{checks_table(res.adxl335)}
+{_board_design_html()}"""
 
 
 def study_section(res):
