@@ -5,7 +5,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["positions_figure", "output_figure", "rate_figure", "fig_2_9", "noise_contours", "position_error_lines",
+__all__ = ["positions_figure", "output_figure", "rate_figure", "network_figure", "fig_2_9", "noise_contours", "position_error_lines",
            "subset_figure"]
 
 
@@ -88,6 +88,22 @@ def rate_figure(run, window_s=10.0):
     ax.set_ylabel("pdot (rad/s^2)")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
+    return fig
+
+
+def network_figure(tran, outputs, picks=(2, 3, 5)):
+    """The estimator network in ngspice against numpy's E M y and the true force and torque."""
+    fig = _figure(10, 2.4 * len(picks))
+    axes = np.atleast_1d(fig.subplots(len(picks), 1, sharex=True))
+    for ax, k in zip(axes, picks):
+        fs = tran.full_scale[k]
+        ax.plot(tran.t, 100 * tran.truth[:, k] / fs, color="0.3", lw=1.6, label="true")
+        ax.plot(tran.t, 100 * tran.numpy[:, k] / fs, color="C1", lw=1.0, label="numpy E M y (filtered y)")
+        ax.plot(tran.t, 100 * tran.spice[:, k] / fs, "--", color="C0", lw=1.0, label="ngspice, E96 network")
+        ax.set_ylabel(f"{outputs[k]} (% FS)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[-1].set_xlabel("t (s)")
     return fig
 
 

@@ -33,6 +33,42 @@ def _flat_board_refusal():
     return "(accepted: no refusal)"
 
 
+def _network_sim_html(res):
+    from bioflight.analysis.accel.estimator_network import OUTPUTS
+    from bioflight.analysis.accel.network_sim import FLIGHT_MOTION, VS_OPAMP, VS_SENSOR
+    net = res.network
+    return f"""<p>The network in ngspice (<code>analysis/accel/network_sim.py</code>; a design netlist until the KiCad
+board's export replaces it): six ADXL335 models on {VS_SENSOR:g} V with 0.1 uF, an ISL28208 follower per axis, the six
+E96 rows on ISL28208s from {VS_OPAMP:g} V (their input range ends 1.8 V below the positive rail, so on 3 V they could
+not take VREF = 1.5 V), VREF = VS/2 of the sensors' supply. Drives: each chip's specific force along its own axes,
+from a flight-like motion ({esc(', '.join(f'{k} {v:g}' for k, v in FLIGHT_MOTION.items()))}) as PWL sources, and one
+state at a time as AC sources.</p>
+{figure_html(plots.network_figure(net['transient'], OUTPUTS), "estimator network",
+             "Fz, tau_x and tau_z: ngspice against numpy's E M y (with the sensors' own filter) and the truth")}
+{checks_table(net['checks'])}"""
+
+
+def _network_html():
+    from bioflight.analysis.accel import estimator_network as en
+    d = en.network_design()
+    p50, p99 = np.percentile(d.error_tol, [50, 99], axis=0)
+    rows = []
+    for k, r in enumerate(d.rows):
+        kept = np.isfinite(r.e96.r_in)
+        worst = float(np.max(np.abs(r.realised[kept] / r.weights[kept] - 1)))
+        rows.append(f"<tr><td class=l>{esc(r.name)}</td><td>{fmt(en.FULL_SCALE[k], 3)}</td><td>{fmt(r.e96.rf, 3)}</td>"
+                    f"<td>{int(kept.sum())}</td><td>{100 * worst:.2f} %</td><td>{100 * d.error_e96[k]:.3f} %</td>"
+                    f"<td>{100 * p50[k]:.3f} %</td><td>{100 * p99[k]:.3f} %</td></tr>")
+    return f"""<p>The rows of E M for the motor pods as mixed-sign summing amplifiers
+(<code>models/accel/summing.py</code>, <code>analysis/accel/estimator_network.py</code>): full scale to
+{en.OUTPUT_SWING:g} V about VREF, the largest weight of a row on {fmt(en.R_MIN)} ohm, inputs needing more than
+{fmt(en.R_MAX)} ohm left out ({d.dropped} of {d.em.size}), then every resistor rounded to E96. Errors are rms over the
+hand-held motion, as a fraction of full scale; the tolerance Monte Carlo draws every resistor uniformly within
+{100 * en.TOLERANCE:g} % ({d.error_tol.shape[0]} boards).</p>
+<table><tr><th class=l>output</th><th>full scale</th><th>Rf (E96)</th><th>inputs</th><th>worst weight, E96</th>
+<th>error, E96</th><th>1 % parts, median</th><th>99th percentile</th></tr>{''.join(rows)}</table>"""
+
+
 def _board_design_html():
     from bioflight.analysis.accel import board_design as bd
     xy, z = bd.axis_noise_adxl335()
@@ -50,7 +86,8 @@ accelerations, rad^2/s^2 for the rate products. A flat board cannot see every st
 nine and folds qr into pdot and -pr into qdot, an error of up to {bias['pdot']:.2g} rad/s^2 at
 {bd.FLIGHT_RATES['q']:g} rad/s of pitch and {bd.FLIGHT_RATES['r']:g} rad/s of yaw (assumed rates).</p>
 <table><tr><th class=l>arrangement</th><th>axes</th><th>rank</th>{''.join(f'<th>{c}</th>' for c in cols)}
-<th class=l>cannot see</th></tr>{rows}</table>"""
+<th class=l>cannot see</th></tr>{rows}</table>
+{_network_html()}"""
 
 
 def model_section(res):
@@ -88,7 +125,8 @@ VS/2 by 0.1 VS per g, adds its noise and drives its pin through 32 kOhm, which w
 bandwidth. Every figure is measured back from a simulation bench (<code>analysis/devices/adxl335.py</code>);
 noise, poles, full scale and swing are assumptions, named in the library.</p>
 {checks_table(res.adxl335)}
-{_board_design_html()}"""
+{_board_design_html()}
+{_network_sim_html(res)}"""
 
 
 def study_section(res):

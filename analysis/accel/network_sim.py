@@ -1,0 +1,143 @@
+"""The pods' estimator network simulated in ngspice, driven by rigid-body motion (a step
+toward issue 10, items 5 and 6; the KiCad board's exported netlist will take this design
+netlist's place, and the drives and comparisons stay).
+
+The deck: six ADXL335 models (``spice/models/adxl335.lib``) on 3.0 V with 0.1 uF on every
+output, an ISL28208 follower per axis (the 32 kOhm outputs must not be loaded), six
+ISL28208 summing rows with the E96 resistors of ``estimator_network``, VREF = VS/2 of the
+accelerometers' own supply (ratiometric). The op-amps run from 5 V: the ISL28208's input
+range ends 1.8 V below its positive rail, so on 3 V it could not take VREF = 1.5 V.
+
+Drives: each chip's specific force along its own axes, in g, as PWL sources (time domain)
+or as the AC amplitudes of one state at a time (frequency domain).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from bioflight.analysis.accel.estimator_network import FULL_SCALE, OUTPUTS, network_design
+from bioflight.analysis.devices.benches import ADXL_LIB, ISL_LIB, header
+from bioflight.analysis.tools.libparams import subckt_params
+from bioflight.analysis.tools.ngspice import Analysis, run_deck
+from bioflight.models.accel.inertia import INERTIA_2_32, MASS_KG, force_torque
+from bioflight.models.accel.kinematics import G0, STATES, point_matrix, specific_state
+from bioflight.models.accel.trajectory import hand_motion
+
+__all__ = ["VS_SENSOR", "VS_OPAMP", "CX", "FLIGHT_MOTION", "deck", "transient", "frequency_response", "Transient"]
+
+VS_SENSOR = 3.0
+VS_OPAMP = 5.0
+CX = 0.1e-6
+
+
+def _chip_frames(arr):
+    """Positions (chips, 3) and body-from-chip rotations (chips, 3, 3) of a chip array."""
+    zeta = arr.directions().reshape(-1, 3, 3)            # rows: a chip's x, y, z axes in body axes
+    return arr.positions[::3], np.swapaxes(zeta, 1, 2)
+
+
+def deck(design, drive_lines):
+    """The netlist text; ``drive_lines`` define the sources ``ax<c>``, ``ay<c>``, ``az<c>`` (g)."""
+    chips = len(design.labels) // 3
+    lines = [header("pods estimator network (design netlist)", ADXL_LIB, ISL_LIB).rstrip(),
+             f"VS vs 0 DC {VS_SENSOR}", f"VOP vop 0 DC {VS_OPAMP}", "Bref ref 0 V = V(vs)/2", *drive_lines]
+    for c in range(chips):
+        lines.append(f"XA{c} 0 vs o{3 * c} o{3 * c + 1} o{3 * c + 2} ax{c} ay{c} az{c} ADXL335")
+    for i in range(3 * chips):
+        lines += [f"C{i} o{i} 0 {CX}", f"XB{i} o{i} b{i} vop 0 b{i} ISL28208_A"]
+    for k, row in enumerate(design.rows):
+        net = row.e96
+        lines.append(f"XS{k} p{k} n{k} vop 0 out{k} ISL28208_A")
+        lines.append(f"RF{k} out{k} n{k} {net.rf:.6g}")
+        if np.isfinite(net.rg_p):
+            lines.append(f"RGP{k} p{k} ref {net.rg_p:.6g}")
+        if np.isfinite(net.rg_n):
+            lines.append(f"RGN{k} n{k} ref {net.rg_n:.6g}")
+        for i, (r, pos) in enumerate(zip(net.r_in, net.positive)):
+            if np.isfinite(r):
+                lines.append(f"R{k}_{i} b{i} {'p' if pos else 'n'}{k} {r:.6g}")
+        if not np.any(net.positive & np.isfinite(net.r_in)) and not np.isfinite(net.rg_p):
+            lines.append(f"RPZ{k} p{k} ref 1k")
+    return "\n".join(lines)
+
+
+@dataclass
+class Transient:
+    t: np.ndarray
+    spice: np.ndarray        # (K, 6) outputs as force and torque (N, N m)
+    numpy: np.ndarray        # E M y with y through the same sensor filter
+    truth: np.ndarray        # m (a - g), I alpha + omega x I omega
+    full_scale: np.ndarray
+
+
+def _sensor_filter():
+    """The ADXL335 model's axis response with CX: internal pole and the 32 kOhm RC."""
+    p = subckt_params(ADXL_LIB, "ADXL335")
+    w_int, w_rc = 2 * np.pi * p["FXY"], 1 / (p["ROUT"] * CX)
+    return signal.lti([], [-w_int, -w_rc], w_int * w_rc)
+
+
+def _chip_forces(design, x):
+    """Specific force (g) along every chip's own axes for state vectors x (..., 12): (..., chips, 3)."""
+    pos, rot = _chip_frames(design.array)
+    f_body = np.einsum("cij,...j->...ci", point_matrix(pos), x)
+    return np.einsum("cji,...cj->...ci", rot, f_body) / G0
+
+
+#: A flight-like motion (the dissertation's flight records are not available): tilts of 30 deg,
+#: 20 deg of yaw and 0.1 m, over 0.2-2.5 Hz, like hand_motion's but gentler in yaw.
+FLIGHT_MOTION = {"tilt_deg": 30.0, "yaw_deg": 20.0, "translation_m": 0.1}
+
+
+def transient(duration_s=2.0, rate_hz=1000.0, seed=10, design=None):
+    """The network on a flight-like motion: SPICE outputs, numpy's E M y and the truth, each
+    less its mean after the first 0.2 s (gravity and the offsets are constants a trim removes)."""
+    design = design or network_design(runs=10)
+    t = np.arange(int(duration_s * rate_hz)) / rate_hz
+    s = hand_motion(np.random.default_rng(seed), **FLIGHT_MOTION).states(t)
+    f_chip = _chip_forces(design, specific_state(s.a, s.omega, s.alpha, s.g_body))
+    drives = []
+    for c in range(f_chip.shape[1]):
+        for a, name in enumerate("xyz"):
+            pts = " ".join(f"{tt:.6g} {v:.8g}" for tt, v in zip(t, f_chip[:, c, a]))
+            drives.append(f"V{name}{c} a{name}{c} 0 PWL({pts})")
+    res, = run_deck(deck(design, drives), [Analysis(f"tran {1 / rate_hz:.6g} {duration_s:.6g} 0 {1 / rate_hz:.6g}",
+                                                    ["time", "v(ref)"] + [f"v(out{k})" for k in range(6)])],
+                    name="pods_tran")
+    volts = np.column_stack([np.interp(t, res["time"], res[f"v(out{k})"] - res["v(ref)"]) for k in range(6)])
+    y = design.volts_per_ms2 * G0 * f_chip.reshape(len(t), -1)                  # volts about 0 g
+    filt = _sensor_filter()
+    y_f = np.column_stack([signal.lsim(filt, y[:, i] - y[0, i], t)[1] + y[0, i] for i in range(y.shape[1])])
+    truth = force_torque(MASS_KG, INERTIA_2_32, s.a - s.g_body, s.omega, s.alpha)
+    settle = t > 0.2
+
+    def centred(v):
+        return v[settle] - v[settle].mean(0)
+    return Transient(t[settle], centred(volts / design.scale), centred(y_f @ design.em.T), centred(truth),
+                     FULL_SCALE.copy())
+
+
+def frequency_response(omegas=(10.0, 100.0), design=None):
+    """Gain and phase of the network against the static E M, one state at a time:
+    {state: (output it drives most, gain ratio (len(omegas),), phase deg (len(omegas),))}."""
+    design = design or network_design(runs=10)
+    freqs = np.asarray(omegas, dtype=float) / (2 * np.pi)
+    out = {}
+    for state in ("ax", "ay", "az", "pdot", "qdot", "rdot"):
+        x = np.zeros(12)
+        x[STATES.index(state)] = 1.0
+        f_chip = _chip_forces(design, x)
+        drives = [f"V{n}{c} a{n}{c} 0 DC 0 AC {f_chip[c, a]:.10g}" for c in range(len(f_chip))
+                  for a, n in enumerate("xyz")]
+        res, = run_deck(deck(design, drives), [Analysis(f"ac dec 40 {freqs.min() / 2:.6g} {freqs.max() * 2:.6g}",
+                                                        ["frequency"] + [f"v(out{k})" for k in range(6)])],
+                        name=f"pods_ac_{state}")
+        f = np.real(res["frequency"])
+        ideal = design.scale * (design.em @ (design.volts_per_ms2 * G0 * f_chip.reshape(-1)))
+        k = int(np.argmax(np.abs(ideal)))
+        v = res[f"v(out{k})"]
+        h = np.interp(freqs, f, np.real(v)) + 1j * np.interp(freqs, f, np.imag(v))
+        out[state] = (OUTPUTS[k], np.abs(h) / abs(ideal[k]), np.degrees(np.angle(h / ideal[k])))
+    return out
