@@ -14,7 +14,7 @@ from numpy.testing import assert_allclose
 from bioflight.analysis import cli
 from bioflight.analysis.accel import simulated, studies
 from bioflight.analysis.accel.calibrate import Settings, run_calibration
-from bioflight.analysis.accel.checks import LIMITS, case_measures
+from bioflight.analysis.accel.checks import LIMITS, error_measures
 from bioflight.analysis.accel.recording import read_recording
 from bioflight.models.accel.calibration import linear, output_error
 from bioflight.models.accel.geometry import quadrotor_chips
@@ -31,8 +31,7 @@ def _calibrate(tmp_path, spec, form="mocap", settings=None):
 
 
 def _within_limits(run, truth):
-    e = studies.calibration_errors(run.calibration.array, truth)
-    m = case_measures(studies.CalibrationCase(None, run, truth, e, e, None, None, 0.0))
+    m = error_measures(studies.calibration_errors(run.calibration.array, truth))
     for key, limit in LIMITS.items():
         assert m[key] <= limit, (key, m[key], limit)
     return m

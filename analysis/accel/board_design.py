@@ -25,11 +25,9 @@ import numpy as np
 
 from bioflight.analysis.devices.benches import ADXL_LIB
 from bioflight.analysis.tools.libparams import subckt_params
-from bioflight.models.accel.array import SensorArray
 from bioflight.models.accel.estimator import crb, observability
-from bioflight.models.accel.geometry import ADXL345_KAPPA, quadrotor_chips
+from bioflight.models.accel.geometry import ADXL345_KAPPA, chip_array, quadrotor_chips
 from bioflight.models.accel.kinematics import G0, STATES
-from bioflight.models.accel.rotation import euler_to_matrix
 
 __all__ = ["ARRANGEMENTS", "Candidate", "candidates", "axis_noise_adxl335", "ADXL345_NOISE", "FLIGHT_RATES",
            "reduced_bias"]
@@ -49,12 +47,6 @@ def axis_noise_adxl335(f3db_hz=50.0, lib=ADXL_LIB, vs=3.0):
     return tuple(en / volts_per_g * G0 * math.sqrt(band) for en in (p["ENXY"], p["ENZ"]))
 
 
-def _chips(spec):
-    pos = np.array([c[0] for c in spec])
-    rot = np.array([euler_to_matrix(*np.radians(c[1])) for c in spec])
-    return SensorArray.from_chips(pos, rot, 1.0)
-
-
 _C = 0.012                                  # chip centres 12 mm from the stack axis
 ARRANGEMENTS = {
     "flat": tuple((( sx * _C, sy * _C, 0.0), (0, 0, 0)) for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1))),
@@ -69,7 +61,7 @@ ARRANGEMENTS = {
 @dataclass
 class Candidate:
     name: str
-    array: SensorArray
+    array: object              # SensorArray, unit gains
     noise: np.ndarray          # per axis, m/s^2 rms
     rank: int
     unseen: list
@@ -87,7 +79,7 @@ def candidates(f3db_hz=50.0):
     xy, z = axis_noise_adxl335(f3db_hz)
     out = []
     for name, spec in ARRANGEMENTS.items():
-        arr = _chips(spec)
+        arr = chip_array(spec, kappa=1.0)
         out.append(_candidate(name, arr, _noise_for(arr, xy, z)))
     diss = quadrotor_chips(kappa=1.0)
     out.append(_candidate("dissertation", diss, np.full(diss.n, ADXL345_NOISE)))

@@ -16,13 +16,13 @@ Steps (docs/accelerometers.md):
 import platform
 import time
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
 from bioflight.analysis.accel.recording import RecordingError
 from bioflight.analysis.tools.checks import records_json
+from bioflight.analysis.tools.versions import package_versions
 from bioflight.models.accel.calibration.body_states import (DEFAULT_CUTOFF_HZ, edge_samples, from_poses,
                                                             lowpass, smooth_columns)
 from bioflight.models.accel.calibration.excitation import EXCITATION_FLOOR
@@ -135,17 +135,6 @@ def run_calibration(rec, settings=None):
     return CalibrationRun(rec, settings, t, states, z, cal, e, processing, time.perf_counter() - started)
 
 
-def _versions():
-    out = {"Python": platform.python_version()}
-    for pkg in ("numpy", "scipy", "matplotlib"):
-        out[pkg] = metadata.version(pkg)
-    try:
-        out["bioflight"] = metadata.version("bioflight")
-    except metadata.PackageNotFoundError:
-        pass
-    return out
-
-
 def calibration_record(run):
     """The content of calibration.json (see docs/accelerometers.md for every field)."""
     cal, s = run.calibration, run.settings
@@ -169,7 +158,8 @@ def calibration_record(run):
     rec = run.recording
     return {
         "tool": "bioflight accel calibrate",
-        "versions": _versions(),
+        "versions": {"Python": platform.python_version(),
+                     **package_versions(("numpy", "scipy", "matplotlib", "bioflight"))},
         "recording": {"file": str(rec.path), "form": rec.form, "samples": rec.samples,
                       "duration_s": float(rec.t[-1] - rec.t[0]), "axes": len(rec.labels)},
         "processing": {**run.processing, "cutoff_hz": s.cutoff_hz, "gravity_m_s2": s.gravity,

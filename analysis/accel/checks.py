@@ -23,7 +23,7 @@ from bioflight.models.accel.geometry import ADXL345_KAPPA
 from bioflight.models.accel.kinematics import G0, STATES, point_acceleration, point_matrix, state_vector
 
 __all__ = ["model_checks", "crb_checks", "noise_checks", "position_checks", "calibration_checks", "subset_checks",
-           "LIMITS", "CRB_TOLERANCE", "SUBSET_TOLERANCE"]
+           "error_measures", "LIMITS", "CRB_TOLERANCE", "SUBSET_TOLERANCE"]
 
 #: ADXL345 sensitivity spread at +-4 g, 10 bit: 115-141 LSB/g about 128 (datasheet).
 ADXL345_SPREAD = 13.0 / 128.0
@@ -159,8 +159,8 @@ def position_checks(grid, predicted, exact, state=3):
     ]
 
 
-def case_measures(case):
-    e = case.errors
+def error_measures(e):
+    """The four figures the limits apply to, from ``studies.calibration_errors``."""
     return {"position_rms_mm": 1e3 * e["position_rms_m"], "orientation_max_deg": float(np.degrees(e["orientation"].max())),
             "gain_max_pct": float(100 * np.abs(e["gain"]).max()), "bias_max_lsb": float(np.abs(e["bias"]).max())}
 
@@ -172,7 +172,7 @@ def calibration_checks(cases):
         s = case.spec
         where = (f"{s.duration_s:g} s at {s.rate_hz:g} Hz, geometry {s.geometry}, excitation {s.excitation}, "
                  f"seed {s.seed}")
-        for key, value in case_measures(case).items():
+        for key, value in error_measures(case.errors).items():
             out.append(bound_check(f"accel.calibration.{name}.{key}", "ch. 3.3, (3.8)-(3.16)", value, LIMITS[key],
                                    units[key], note=f"against the truth of the simulated recording ({where})"))
         z = float(np.sqrt(np.nanmean(case.z_scores ** 2)))

@@ -13,11 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bioflight.analysis.accel.board_design import ARRANGEMENTS, _chips
+from bioflight.analysis.accel.board_design import ARRANGEMENTS
 from bioflight.analysis.devices.benches import ADXL_LIB
 from bioflight.analysis.tools.libparams import subckt_params
 from bioflight.models.accel import summing
 from bioflight.models.accel.estimator import estimator
+from bioflight.models.accel.geometry import chip_array
 from bioflight.models.accel.inertia import INERTIA_2_32, MASS_KG, force_torque_matrix
 from bioflight.models.accel.kinematics import G0, specific_state
 from bioflight.models.accel.trajectory import hand_motion
@@ -61,8 +62,7 @@ def network_design(seed=10, runs=1000, mass=MASS_KG, inertia=INERTIA_2_32):
     p = subckt_params(ADXL_LIB, "ADXL335")
     vs = 3.0
     volts = p["SENS"] * vs / G0                            # V per m/s^2
-    arr = _chips(ARRANGEMENTS["pods"])
-    arr.kappa[:] = volts
+    arr = chip_array(ARRANGEMENTS["pods"], kappa=volts)
     em = force_torque_matrix(mass, inertia) @ estimator(arr.measurement_matrix(), "pods")
     scale = OUTPUT_SWING / FULL_SCALE
     rows, dropped = [], 0

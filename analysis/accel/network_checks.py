@@ -8,10 +8,9 @@ import math
 import numpy as np
 
 from bioflight.analysis.accel.estimator_network import OUTPUTS
-from bioflight.analysis.accel.network_sim import CX
-from bioflight.analysis.devices.benches import ADXL_LIB
+from bioflight.analysis.accel.network_sim import axis_poles, chip_forces
 from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_text
-from bioflight.analysis.tools.libparams import subckt_params
+from bioflight.models.accel.kinematics import G0, STATES
 
 __all__ = ["network_checks", "expected_response", "MATCH_FS", "PHASE_TOL_DEG", "GAIN_TOL", "DIGITAL_DELAY_S"]
 
@@ -27,21 +26,14 @@ GAIN_TOL = 0.002
 DIGITAL_DELAY_S = (0.002 + 0.012, 0.002 + 0.020)
 
 
-def _axis_poles():
-    p = subckt_params(ADXL_LIB, "ADXL335")
-    return 1 / (p["ROUT"] * CX), 2 * math.pi * p["FXY"], 2 * math.pi * p["FZ"]
-
-
 def expected_response(design, state, omega, output):
     """The network's response to one state by numpy, not SPICE: every axis through its own
     filter (the RC and the x/y or z internal pole), then the realised E96 weights of the row,
     over the designed static row."""
-    from bioflight.analysis.accel.network_sim import _chip_forces
-    from bioflight.models.accel.kinematics import G0, STATES
     x = np.zeros(12)
     x[STATES.index(state)] = 1.0
-    y = design.volts_per_ms2 * G0 * _chip_forces(design, x).reshape(-1)
-    w_rc, w_xy, w_z = _axis_poles()
+    y = design.volts_per_ms2 * G0 * chip_forces(design, x).reshape(-1)
+    w_rc, w_xy, w_z = axis_poles()
     w_int = np.where(np.arange(len(y)) % 3 == 2, w_z, w_xy)
     h = 1 / ((1 + 1j * omega / w_rc) * (1 + 1j * omega / w_int))
     row = design.rows[OUTPUTS.index(output)]

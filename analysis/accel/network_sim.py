@@ -25,7 +25,8 @@ from bioflight.models.accel.inertia import INERTIA_2_32, MASS_KG, force_torque
 from bioflight.models.accel.kinematics import G0, STATES, point_matrix, specific_state
 from bioflight.models.accel.trajectory import hand_motion
 
-__all__ = ["VS_SENSOR", "VS_OPAMP", "CX", "FLIGHT_MOTION", "deck", "transient", "frequency_response", "Transient"]
+__all__ = ["VS_SENSOR", "VS_OPAMP", "CX", "FLIGHT_MOTION", "axis_poles", "chip_forces", "deck", "transient",
+           "frequency_response", "Transient"]
 
 VS_SENSOR = 3.0
 VS_OPAMP = 5.0
@@ -72,14 +73,19 @@ class Transient:
     full_scale: np.ndarray
 
 
-def _sensor_filter():
-    """The ADXL335 model's axis response with CX: internal pole and the 32 kOhm RC."""
+def axis_poles():
+    """The ADXL335 model's poles with CX (rad/s): the 32 kOhm RC, the x/y and the z internal pole."""
     p = subckt_params(ADXL_LIB, "ADXL335")
-    w_int, w_rc = 2 * np.pi * p["FXY"], 1 / (p["ROUT"] * CX)
+    return 1 / (p["ROUT"] * CX), 2 * np.pi * p["FXY"], 2 * np.pi * p["FZ"]
+
+
+def _sensor_filter():
+    """An x/y axis' response: the RC and the internal pole."""
+    w_rc, w_int, _ = axis_poles()
     return signal.lti([], [-w_int, -w_rc], w_int * w_rc)
 
 
-def _chip_forces(design, x):
+def chip_forces(design, x):
     """Specific force (g) along every chip's own axes for state vectors x (..., 12): (..., chips, 3)."""
     pos, rot = _chip_frames(design.array)
     f_body = np.einsum("cij,...j->...ci", point_matrix(pos), x)
@@ -97,7 +103,7 @@ def transient(duration_s=2.0, rate_hz=1000.0, seed=10, design=None):
     design = design or network_design(runs=10)
     t = np.arange(int(duration_s * rate_hz)) / rate_hz
     s = hand_motion(np.random.default_rng(seed), **FLIGHT_MOTION).states(t)
-    f_chip = _chip_forces(design, specific_state(s.a, s.omega, s.alpha, s.g_body))
+    f_chip = chip_forces(design, specific_state(s.a, s.omega, s.alpha, s.g_body))
     drives = []
     for c in range(f_chip.shape[1]):
         for a, name in enumerate("xyz"):
@@ -128,7 +134,7 @@ def frequency_response(omegas=(10.0, 100.0), design=None):
     for state in ("ax", "ay", "az", "pdot", "qdot", "rdot"):
         x = np.zeros(12)
         x[STATES.index(state)] = 1.0
-        f_chip = _chip_forces(design, x)
+        f_chip = chip_forces(design, x)
         drives = [f"V{n}{c} a{n}{c} 0 DC 0 AC {f_chip[c, a]:.10g}" for c in range(len(f_chip))
                   for a, n in enumerate("xyz")]
         res, = run_deck(deck(design, drives), [Analysis(f"ac dec 40 {freqs.min() / 2:.6g} {freqs.max() * 2:.6g}",

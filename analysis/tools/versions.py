@@ -8,7 +8,7 @@ from importlib import metadata
 from bioflight.analysis.tools.errors import ToolMissingError
 from bioflight.analysis.tools.ngspice import ngspice_version
 
-__all__ = ["tool_versions"]
+__all__ = ["tool_versions", "package_versions"]
 
 
 def _kicad():
@@ -25,8 +25,14 @@ def tool_versions():
         spice = ngspice_version()
     except ToolMissingError:
         spice = "ngspice not installed"
-    found = {"ngspice": spice, "KiCad": _kicad(), "Python": platform.python_version()}
-    for pkg in ("numpy", "scipy", "control", "matplotlib", "PySpice"):
+    return {"ngspice": spice, "KiCad": _kicad(), "Python": platform.python_version(),
+            **package_versions(("numpy", "scipy", "control", "matplotlib", "PySpice"))}
+
+
+def package_versions(names):
+    """{package: version} of installed Python packages ("not installed" for one that is not)."""
+    found = {}
+    for pkg in names:
         try:
             found[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:

@@ -7,11 +7,10 @@ import math
 import numpy as np
 
 from bioflight.analysis.accel import plots
-from bioflight.analysis.accel.checks import LIMITS, case_measures
+from bioflight.analysis.accel.checks import LIMITS, error_measures
 from bioflight.analysis.report.html import channel_table, checks_table, esc, figure_html, fmt, rows_table
 from bioflight.models.accel.estimator import GeometryError, estimator, geometry_figures
-from bioflight.models.accel.geometry import ADXL345_KAPPA, quadrotor_chips
-from bioflight.models.accel.array import SensorArray
+from bioflight.models.accel.geometry import chip_array, quadrotor_chips
 from bioflight.models.accel.inertia import MASS_KG
 from bioflight.models.accel.kinematics import STATES, STATE_UNITS
 
@@ -23,11 +22,10 @@ def _pick(checks, prefix):
 
 
 def _flat_board_refusal():
-    rng = np.random.default_rng(5)
-    pos = np.column_stack([rng.uniform(-0.04, 0.04, (8, 2)), np.zeros(8)])
-    flat = SensorArray.from_chips(pos, np.repeat(np.eye(3)[None], 8, 0), ADXL345_KAPPA)
+    from bioflight.analysis.accel.board_design import ARRANGEMENTS
+    flat = chip_array(ARRANGEMENTS["flat"])
     try:
-        estimator(flat.measurement_matrix(), "eight aligned chips on one flat board")
+        estimator(flat.measurement_matrix(), "four aligned chips on one flat stack board")
     except GeometryError as exc:
         return str(exc)
     return "(accepted: no refusal)"
@@ -165,7 +163,7 @@ changes with the error); the first-order prediction keeps rising there (docs/inc
 def _case_rows(res):
     rows = []
     for name, case in res.calibration.items():
-        m = case_measures(case)
+        m = error_measures(case.errors)
         lin = case.linear_errors
         s = case.spec
         rows.append((name, f"{s.geometry}, {s.excitation}, seed {s.seed}", m["position_rms_mm"],
@@ -182,8 +180,9 @@ def _sweep_rows(case):
         if isinstance(e, str):
             rows.append((f"{fc:g}", e, "", "", ""))
             continue
-        rows.append((f"{fc:g}", 1e3 * e["position_rms_m"], float(np.degrees(e["orientation"].max())),
-                     float(100 * np.abs(e["gain"]).max()), float(np.abs(e["bias"]).max())))
+        m = error_measures(e)
+        rows.append((f"{fc:g}", m["position_rms_mm"], m["orientation_max_deg"], m["gain_max_pct"],
+                     m["bias_max_lsb"]))
     return rows_table(rows, ["cutoff (Hz)", "position rms (mm)", "orientation max (deg)", "gain max (%)",
                              "bias max (LSB)"], 3)
 
