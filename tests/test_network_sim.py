@@ -56,3 +56,12 @@ def test_an_input_on_the_wrong_node_fails_the_match(design):
     row.e96.positive[k] = not row.e96.positive[k]
     v = _run(broken, design)
     assert not v["accel.network.tau_x.vs_numpy"]
+
+
+def test_a_phase_off_by_half_a_degree_fails(design, honest):
+    tran, freq = honest
+    late = {state: (output, gain, phase - 0.5) for state, (output, gain, phase) in freq.items()}
+    v = _verdicts(network_checks.network_checks(tran, late, design))
+    phases = [name for name in v if ".phase_" in name]
+    assert phases and not any(v[name] for name in phases)
+    assert all(v[name] for name in v if ".gain_" in name)
