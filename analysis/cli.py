@@ -49,10 +49,18 @@ def _values(args):
     return 0
 
 
+def _project(name):
+    if name == "accel":
+        from bioflight.analysis.accel.board_geometry import PROJECT
+    else:
+        from bioflight.analysis.ocellar.board import PROJECT
+    return PROJECT
+
+
 def _board_outputs(args):
     from bioflight.analysis.kicad.outputs import outputs
     from bioflight.analysis.kicad.runner import run_drc, run_erc
-    from bioflight.analysis.ocellar.board import PROJECT
+    PROJECT = _project(args.board)
     files = outputs(PROJECT, args.out, checks=False)
     out = Path(files["bom"]).parent
     erc = run_erc(PROJECT.schematic, out / f"{PROJECT.label}-erc.json")
@@ -66,7 +74,7 @@ def _board_outputs(args):
 
 def _board_sync(args):
     from bioflight.analysis.kicad.runner import sync_board
-    from bioflight.analysis.ocellar.board import PROJECT
+    PROJECT = _project(args.board)
     changed = sync_board(PROJECT.pcb, PROJECT.schematic)
     for kind, items in changed.items():
         print(f"{kind}: {len(items)} changed" + (f" ({', '.join(items[:6])}{' ...' if len(items) > 6 else ''})"
@@ -74,7 +82,35 @@ def _board_sync(args):
     return 0
 
 
+def _board_weights(args):
+    import numpy as np
+
+    from bioflight.analysis.accel import board as accel_board
+    from bioflight.analysis.kicad.runner import sync_board
+    board = accel_board.read_board()
+    if args.write:
+        changed = accel_board.write_weights(board)
+        print(f"{len(changed)} values written" + (": " + ", ".join(f"{r} {a} -> {b}" for r, (a, b) in
+                                                               sorted(changed.items())) if changed else ""))
+        if changed:
+            synced = sync_board(accel_board.PROJECT.pcb, accel_board.PROJECT.schematic)
+            print("board: " + "; ".join(f"{k} {len(v)} changed" for k, v in synced.items()))
+            board = accel_board.read_board()
+    worst = 0.0
+    for name, (rel, missing, extra) in accel_board.weight_errors(board).items():
+        err = float(np.nanmax(np.abs(rel))) if np.isfinite(rel).any() else 0.0
+        worst = max(worst, err)
+        print(f"{name:6s} largest weight error {100 * err:.2f} % (E96 step {100 * accel_board.E96_STEP:.2f} %)"
+              + (f"; missing inputs {', '.join(missing)}" if missing else "")
+              + (f"; inputs not wanted {', '.join(extra)}" if extra else ""))
+        if missing or extra:
+            worst = np.inf
+    return 0 if worst <= accel_board.E96_STEP else 1
+
+
 def _accel(args):
+    if args.accel_command == "board-weights":
+        return _board_weights(args)
     if args.accel_command == "simulate":
         from bioflight.analysis.accel import simulated
         spec = simulated.Spec(args.seed, args.duration, args.rate, args.geometry, args.excitation)
@@ -162,10 +198,13 @@ def _parser():
 
     p = sub.add_parser("values", help="write the schematic's component values as .param lines")
     p.add_argument("--out", type=Path, default=None, help="default build/values.inc")
-    p = sub.add_parser("board-outputs", help="write the board's Gerbers, drill, BOM, positions, PDF, SVGs, renders")
-    p.add_argument("--out", type=Path, default=None, help="default build/ocellar_pcb")
-    sub.add_parser("board-sync", help="push the schematic's values, fields and net names to the board "
-                                      "(KiCad's Update PCB from Schematic, for edits that need no layout)")
+    p = sub.add_parser("board-outputs", help="write a board's Gerbers, drill, BOM, positions, PDF, SVGs, renders")
+    p.add_argument("--board", choices=("ocellar", "accel"), default="ocellar",
+                   help="ocellar (hardware/ocellar_pcb, the default) or accel (hardware/accel_pcb)")
+    p.add_argument("--out", type=Path, default=None, help="default build/<board folder>")
+    p = sub.add_parser("board-sync", help="push the schematic's values, fields and net names to the board "
+                                          "(KiCad's Update PCB from Schematic, for edits that need no layout)")
+    p.add_argument("--board", choices=("ocellar", "accel"), default="ocellar")
     _accel_parser(sub)
     p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
     p.add_argument("netlist", type=Path)
@@ -205,6 +244,14 @@ def _accel_parser(sub):
                    help=f"vehicle mass for E (2.31) (default {MASS_KG:g} kg, an assumption; the inertia is (2.32))")
     p.add_argument("--truth", type=Path, default=None, help="truth JSON of a simulated recording, drawn in the "
                                                             "position figure")
+    p = accs.add_parser("board-weights", help="compare the daughterboard's summing resistors with the weights its "
+                                              "sensors' geometry implies (hardware/accel_pcb)", description=
+                        "Reads the on-board ADXL335 positions and rotations from accel.kicad_pcb, the pods' from "
+                        "the connectors' Pod.* fields, computes the rows of E M and their E96 resistors, and "
+                        "compares them with the schematic's values. Exit 1 when a weight is off by more than the "
+                        "E96 step or the inputs differ.")
+    p.add_argument("--write", action="store_true", help="write the geometry's values into the schematic (and "
+                                                        "push them to the board) first")
     p = accs.add_parser("simulate", help="write a simulated recording with known truth")
     p.add_argument("out", type=Path, help="CSV to write (the truth goes beside it as .truth.json)")
     p.add_argument("--form", choices=("mocap", "states"), default="mocap")

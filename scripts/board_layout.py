@@ -19,16 +19,16 @@ update the board in KiCad, or leave it, since DRC parity compares values too.
 """
 
 import math
-import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "analysis" / "kicad"))
-from sexpr import parse_sexpr as parse  # noqa: E402  (no package imports: loads by path)
-
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 import pcbnew  # noqa: E402
+
+import pcb_tools  # noqa: E402  (the pcbnew helpers both boards' scripts use)
+from pcb_tools import (add_text, add_track, arrow, assembly_reference, mm, pad_of,  # noqa: E402,F401
+                       pt)
 
 ROOT = Path(__file__).resolve().parent.parent
 PROJ = ROOT / "hardware" / "ocellar_pcb"
@@ -96,6 +96,30 @@ CM_SUM_BUS = [((-0.325, 2.8), (-0.325, 4.05)), ((-0.475, 4.05), (0.975, 4.05)),
 C18_AT = (5.0, -4.6, 90)
 
 
+def read_netlist():
+    return pcb_tools.read_netlist(SCH)
+
+
+def load_footprint(fpid):
+    return pcb_tools.load_footprint(fpid, {"ocellar": PROJ / "ocellar.pretty"})
+
+
+def outline(board):
+    pcb_tools.rounded_outline(board, CX, CY, SIZE, CORNER)
+
+
+def zone(board, net, layer, name):
+    # thermal spokes on the bottom plane; solid on a top pour, whose pieces between tracks
+    # would otherwise hang on one spoke of a through-hole pad
+    return pcb_tools.square_zone(board, net, layer, name, CX, CY, SIZE / 2 - 0.2, thermal=layer != pcbnew.F_Cu)
+
+
+def hole_keepout(board, x, y):
+    """No tracks, vias or pour on the top layer under the screw head; the ground plane
+    below is left to touch it."""
+    return pcb_tools.hole_keepout(board, x, y, HOLE_KEEPOUT)
+
+
 def turned(x, y, turn):
     """(x, y) of the FWD group turned to another edge (turn -90 = right, 180 = aft, 90 = left)."""
     t = math.radians(-turn)
@@ -121,163 +145,6 @@ def placement():
 
 PLACEMENT = placement()
 MOUNT_FP = ("MountingHole", "MountingHole_3.2mm_M3")
-
-
-def run(cmd):
-    env = dict(os.environ)
-    env.setdefault("KICAD_CONFIG_HOME", tempfile.mkdtemp(prefix="kicad-config-"))
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {proc.stderr.strip()}")
-    return proc
-
-
-def read_netlist():
-    """Components {ref: dict}, nets {name: [(ref, pin)]} and pins {(ref, pin): (function,
-    type)} of the schematic."""
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "ocellar.net"
-        run(["kicad-cli", "sch", "export", "netlist", "--format", "kicadsexpr", "-o", str(out), str(SCH)])
-        tree = parse(out.read_text())
-    comps, nets, pins = {}, {}, {}
-    for section in tree:
-        if not isinstance(section, list):
-            continue
-        if section[0] == "components":
-            for comp in section[1:]:
-                info = {k[0]: k[1:] for k in comp[1:] if isinstance(k, list)}
-                sheet = next(x for x in info["sheetpath"] if x[0] == "tstamps")[1]
-                comps[info["ref"][0]] = {"value": info["value"][0], "footprint": info["footprint"][0],
-                                         "path": sheet + info["tstamps"][0]}
-        elif section[0] == "nets":
-            for net in section[1:]:
-                name = next(x for x in net if isinstance(x, list) and x[0] == "name")[1]
-                nodes = []
-                for n in net:
-                    if isinstance(n, list) and n[0] == "node":
-                        f = {y[0]: y[1] for y in n if isinstance(y, list)}
-                        nodes.append((f["ref"], f["pin"]))
-                        pins[(f["ref"], f["pin"])] = (f.get("pinfunction", ""), f.get("pintype", ""))
-                nets[name] = nodes
-    return comps, nets, pins
-
-
-def mm(v):
-    return pcbnew.FromMM(v)
-
-
-def pt(x, y):
-    return pcbnew.VECTOR2I(mm(x), mm(y))
-
-
-def load_footprint(fpid):
-    lib, name = fpid.split(":")
-    path = PROJ / "ocellar.pretty" if lib == "ocellar" else STOCK_FP / f"{lib}.pretty"
-    fp = pcbnew.FootprintLoad(str(path), name)
-    if fp is None:
-        raise SystemExit(f"footprint {fpid} not found in {path}")
-    fp.SetFPID(pcbnew.LIB_ID(lib, name))
-    return fp
-
-
-def add_shape(board, layer, kind, *coords, width=0.12, filled=False):
-    shape = pcbnew.PCB_SHAPE(board)
-    if kind == "segment":
-        shape.SetShape(pcbnew.SHAPE_T_SEGMENT)
-        shape.SetStart(pt(*coords[0]))
-        shape.SetEnd(pt(*coords[1]))
-    elif kind == "arc":
-        shape.SetShape(pcbnew.SHAPE_T_ARC)
-        shape.SetArcGeometry(pt(*coords[0]), pt(*coords[1]), pt(*coords[2]))
-    elif kind == "poly":
-        shape.SetShape(pcbnew.SHAPE_T_POLY)
-        shape.SetPolyPoints([pt(*p) for p in coords])
-        shape.SetFilled(filled)
-    shape.SetLayer(layer)
-    shape.SetWidth(mm(width))
-    board.Add(shape)
-    return shape
-
-
-def add_text(board, text, x, y, layer, size=1.0, angle=0, bold=False, thickness=None):
-    t = pcbnew.PCB_TEXT(board)
-    t.SetText(text)
-    t.SetPosition(pt(x, y))
-    t.SetLayer(layer)
-    t.SetTextSize(pcbnew.VECTOR2I(mm(size), mm(size)))
-    t.SetTextThickness(mm(thickness if thickness else max(0.15, size * 0.15)))
-    t.SetBold(bold)
-    t.SetTextAngleDegrees(angle)
-    if layer == pcbnew.B_SilkS:
-        t.SetMirrored(True)
-    board.Add(t)
-    return t
-
-
-def outline(board):
-    h, r = SIZE / 2, CORNER
-    x0, y0, x1, y1 = CX - h, CY - h, CX + h, CY + h
-    edges = [((x0 + r, y0), (x1 - r, y0)), ((x1, y0 + r), (x1, y1 - r)),
-             ((x1 - r, y1), (x0 + r, y1)), ((x0, y1 - r), (x0, y0 + r))]
-    for a, b in edges:
-        add_shape(board, pcbnew.Edge_Cuts, "segment", a, b, width=0.1)
-    s = r * (1 - math.sqrt(0.5))
-    arcs = [((x0 + r, y0), (x0 + s, y0 + s), (x0, y0 + r)), ((x1, y0 + r), (x1 - s, y0 + s), (x1 - r, y0)),
-            ((x1 - r, y1), (x1 - s, y1 - s), (x1, y1 - r)), ((x0, y1 - r), (x0 + s, y1 - s), (x0 + r, y1))]
-    for a, m, b in arcs:
-        add_shape(board, pcbnew.Edge_Cuts, "arc", a, m, b, width=0.1)
-
-
-def arrow(board, x, y, dx, dy, length=4.0, label="", layer=None):
-    """Silkscreen arrow from (x, y) along (dx, dy), a filled head, and a label behind it."""
-    layer = pcbnew.F_SilkS if layer is None else layer
-    ex, ey = x + dx * length, y + dy * length
-    add_shape(board, layer, "segment", (x, y), (ex, ey), width=0.25)
-    px, py = -dy, dx
-    head = [(ex + dx * 1.2, ey + dy * 1.2), (ex + px * 0.7, ey + py * 0.7), (ex - px * 0.7, ey - py * 0.7)]
-    add_shape(board, layer, "poly", *head, width=0.1, filled=True)
-    if label:
-        add_text(board, label, x - dx * 1.6, y - dy * 1.6, layer, size=1.0, bold=True,
-                 angle=0 if dy else 90)
-
-
-def assembly_reference(fp):
-    """The reference on F.Fab, centred on the part and sized to fit its body: the
-    assembly drawing (F.Fab) carries the designators. The silkscreen of a 38 mm board
-    with 50 parts keeps the viewing directions and the sign convention instead. The
-    stock footprints' own ${REFERENCE} text on F.Fab is hidden so that none prints twice."""
-    for item in fp.GraphicalItems():
-        if isinstance(item, pcbnew.PCB_TEXT) and item.GetText() == "${REFERENCE}":
-            item.SetVisible(False)
-    ref = fp.Reference()
-    ref.SetLayer(pcbnew.B_Fab if fp.GetLayer() == pcbnew.B_Cu else pcbnew.F_Fab)
-    body = fp.GetCourtyard(pcbnew.F_CrtYd).BBox()
-    long_side = pcbnew.ToMM(max(body.GetWidth(), body.GetHeight()))
-    size = min(0.8, 0.9 * (long_side - 0.6) / max(2, len(fp.GetReference())))
-    ref.SetTextSize(pcbnew.VECTOR2I(mm(size), mm(size)))
-    ref.SetTextThickness(mm(max(0.06, size * 0.15)))
-    ref.SetPosition(fp.GetPosition())
-    # along the long side of the part, reading from the bottom or the right
-    upright = body.GetHeight() > body.GetWidth()
-    ref.SetTextAngleDegrees(90 if upright else 0)
-    ref.SetKeepUpright(True)
-
-
-def pad_of(board, ref, number):
-    fp = board.FindFootprintByReference(ref)
-    return next(p for p in fp.Pads() if p.GetNumber() == number)
-
-
-def add_track(board, a, b, net, width=0.3, layer=pcbnew.F_Cu):
-    t = pcbnew.PCB_TRACK(board)
-    t.SetStart(a)
-    t.SetEnd(b)
-    t.SetWidth(mm(width))
-    t.SetLayer(layer)
-    t.SetNet(net)
-    t.SetLocked(True)
-    board.Add(t)
-    return t
 
 
 def preroute_decoupling(board, comps, nets):
@@ -312,75 +179,10 @@ def preroute_decoupling(board, comps, nets):
             add_track(board, corner, pa, net)
 
 
-def segment_distance(p, a, b):
-    """Distance in nm from point p to segment ab (VECTOR2I)."""
-    dx, dy = b.x - a.x, b.y - a.y
-    L2 = dx * dx + dy * dy
-    t = 0.0 if L2 == 0 else max(0.0, min(1.0, ((p.x - a.x) * dx + (p.y - a.y) * dy) / L2))
-    return math.hypot(p.x - a.x - t * dx, p.y - a.y - t * dy)
-
-
 def fan_out_ground(board, gnd):
-    """A via to the plane beside every surface-mount ground pad, on a short locked stub,
-    so that no ground current runs in top-layer tracks and the router sees ground done."""
-    via_d, via_drill, gap = 0.6, 0.3, 0.2
-    placed = []
-    others = [p for p in board.GetPads() if p.GetNetname() != "GND"]
-    edge = SIZE / 2 - 0.3 - via_d / 2
-    holes = [pt(CX + sx * HOLE, CY + sy * HOLE) for sx in (-1, 1) for sy in (-1, 1)]
-
-    def free(c):
-        if max(abs(pcbnew.ToMM(c.x) - CX), abs(pcbnew.ToMM(c.y) - CY)) > edge:
-            return False
-        if any((c - h).EuclideanNorm() < mm(HOLE_KEEPOUT + via_d / 2) for h in holes):
-            return False
-        if any((c - v).EuclideanNorm() < mm(via_d + 0.5) for v in placed):
-            return False
-        for p in others:
-            box = p.GetBoundingBox()
-            box.Inflate(mm(via_d / 2 + gap))
-            if box.Contains(c):
-                return False
-        for t in board.GetTracks():
-            if t.GetNetname() != "GND" and t.GetClass() == "PCB_TRACK":
-                a, b = t.GetStart(), t.GetEnd()
-                d = segment_distance(c, a, b)
-                if d < mm(via_d / 2 + gap) + t.GetWidth() / 2:
-                    return False
-        return True
-
-    for pad in board.GetPads():
-        if pad.GetNetname() != "GND" or pad.GetAttribute() != pcbnew.PAD_ATTRIB_SMD:
-            continue
-        fp = pad.GetParentFootprint()
-        centre, p = fp.GetPosition(), pad.GetPosition()
-        out = p - centre
-        norm = out.EuclideanNorm() or 1
-        ux, uy = out.x / norm, out.y / norm
-        half = max(pad.GetBoundingBox().GetWidth(), pad.GetBoundingBox().GetHeight()) / 2
-        spot = None
-        for step in range(0, 8):
-            reach = half + mm(via_d / 2 + 0.15 + 0.2 * step)
-            for turn in (0, 45, -45, 90, -90, 135, -135):
-                t = math.radians(turn)
-                dx, dy = ux * math.cos(t) - uy * math.sin(t), ux * math.sin(t) + uy * math.cos(t)
-                c = pcbnew.VECTOR2I(int(p.x + dx * reach), int(p.y + dy * reach))
-                if free(c):
-                    spot = c
-                    break
-            if spot:
-                break
-        if spot is None:
-            raise SystemExit(f"no room for a ground via beside {fp.GetReference()} pad {pad.GetNumber()}")
-        add_track(board, p, spot, gnd, width=0.4)
-        via = pcbnew.PCB_VIA(board)
-        via.SetPosition(spot)
-        via.SetWidth(mm(via_d))
-        via.SetDrill(mm(via_drill))
-        via.SetNet(gnd)
-        via.SetLocked(True)
-        board.Add(via)
-        placed.append(spot)
+    """A via to the plane beside every surface-mount ground pad (pcb_tools.fan_out_ground)."""
+    holes = [(CX + sx * HOLE, CY + sy * HOLE) for sx in (-1, 1) for sy in (-1, 1)]
+    pcb_tools.fan_out_ground(board, gnd, CX, CY, SIZE, holes, HOLE_KEEPOUT)
 
 
 def silkscreen(board, pinout):
@@ -419,27 +221,6 @@ def silkscreen(board, pinout):
         add_text(board, text, CX, CY + h + 2.5 + 1.6 * k, pcbnew.F_Fab, 1.0)
 
 
-def zone(board, net, layer, name):
-    h = SIZE / 2 - 0.2
-    z = pcbnew.ZONE(board)
-    z.SetLayer(layer)
-    z.SetNet(net)
-    z.SetZoneName(name)
-    poly = [pt(CX - h, CY - h), pt(CX + h, CY - h), pt(CX + h, CY + h), pt(CX - h, CY + h)]
-    z.AddPolygon(pcbnew.VECTOR_VECTOR2I(poly))
-    z.SetLocalClearance(mm(0.3))
-    z.SetMinThickness(mm(0.25))
-    z.SetThermalReliefGap(mm(0.3))
-    z.SetThermalReliefSpokeWidth(mm(0.4))
-    # thermal spokes on the bottom plane; solid on the top pour, whose pieces between
-    # tracks would otherwise hang on one spoke of a through-hole pad
-    z.SetPadConnection(pcbnew.ZONE_CONNECTION_FULL if layer == pcbnew.F_Cu else pcbnew.ZONE_CONNECTION_THERMAL)
-    z.SetIslandRemovalMode(pcbnew.ISLAND_REMOVAL_MODE_ALWAYS)
-    z.SetAssignedPriority(0)
-    board.Add(z)
-    return z
-
-
 def build():
     comps, nets, pins = read_netlist()
     missing = sorted(set(comps) - set(PLACEMENT))
@@ -451,39 +232,16 @@ def build():
     ds = board.GetDesignSettings()
     ds.SetBoardThickness(mm(1.6))
     title_block(board)
-    netinfo = {}
-    for name in sorted(nets):
-        item = pcbnew.NETINFO_ITEM(board, name)
-        board.Add(item)
-        netinfo[name] = item
-    pad_net = {(ref, pin): name for name, nodes in nets.items() for ref, pin in nodes}
+    netinfo = pcb_tools.add_nets(board, nets)
     for ref in sorted(comps, key=lambda r: (r.rstrip("0123456789"), int(r.lstrip("CJRU")))):
-        comp = comps[ref]
-        fp = load_footprint(comp["footprint"])
-        fp.SetReference(ref)
-        fp.SetValue(comp["value"])
-        fp.SetPath(pcbnew.KIID_PATH(comp["path"]))
+        fp = pcb_tools.schematic_footprint(ref, comps[ref], nets, pins, netinfo, {"ocellar": PROJ / "ocellar.pretty"})
         dx, dy, rot = PLACEMENT[ref]
         fp.SetPosition(pt(CX + dx, CY + dy))
         fp.SetOrientationDegrees(rot)
         board.Add(fp)
-        for pad in fp.Pads():
-            name = pad_net.get((ref, pad.GetNumber()))
-            if name:
-                pad.SetNet(netinfo[name])
-                function, kind = pins.get((ref, pad.GetNumber()), ("", ""))
-                pad.SetPinFunction(function)
-                pad.SetPinType(kind)
         assembly_reference(fp)
         fp.Value().SetVisible(False)   # values are in the BOM; on 0603 parts they would bury the designators
-    for k, (sx, sy) in enumerate(((-1, -1), (1, -1), (1, 1), (-1, 1))):
-        fp = load_footprint(":".join(MOUNT_FP))
-        fp.SetReference(f"H{k + 1}")
-        fp.SetValue("M3")
-        fp.SetBoardOnly(True)
-        fp.SetPosition(pt(CX + sx * HOLE, CY + sy * HOLE))
-        fp.Reference().SetVisible(False)
-        board.Add(fp)
+    pcb_tools.add_mounting_holes(board, CX, CY, HOLE, ":".join(MOUNT_FP))
     outline(board)
     preroute_decoupling(board, comps, nets)
     ux, uy, _ = MIDDLE["U4"]
@@ -503,33 +261,7 @@ def build():
 
 
 def title_block(board):
-    """Title, revision and date of the board's drawings (the assembly drawing prints them):
-    revision and date are the project's text variables, set once in ocellar.kicad_pro."""
-    tb = board.GetTitleBlock()
-    tb.SetTitle("ocellar_pcb: ocellar rate sensor")
-    tb.SetRevision("${PROJECT_REV}")
-    tb.SetDate("${RELEASE_DATE}")
-    tb.SetCompany("bioflight")
-    tb.SetComment(0, "2 layers, 1.6 mm FR4, 1 oz; designators on F.Fab")
-
-
-def hole_keepout(board, x, y):
-    """A rule area round a mounting hole: no tracks, vias or parts on the top layer
-    under the screw head; the ground plane below is left to touch it."""
-    z = pcbnew.ZONE(board)
-    z.SetIsRuleArea(True)
-    z.SetLayer(pcbnew.F_Cu)
-    z.SetDoNotAllowTracks(True)
-    z.SetDoNotAllowVias(True)
-    z.SetDoNotAllowPads(False)
-    z.SetDoNotAllowFootprints(False)
-    z.SetDoNotAllowCopperPour(True)
-    n = 24
-    poly = [pt(x + HOLE_KEEPOUT * math.cos(2 * math.pi * k / n), y + HOLE_KEEPOUT * math.sin(2 * math.pi * k / n))
-            for k in range(n)]
-    z.AddPolygon(pcbnew.VECTOR_VECTOR2I(poly))
-    z.SetZoneName("screw_head")
-    board.Add(z)
+    pcb_tools.title_block(board, "ocellar_pcb: ocellar rate sensor", "2 layers, 1.6 mm FR4, 1 oz; designators on F.Fab")
 
 
 def fill_and_save(board, lock=False):
@@ -542,16 +274,7 @@ def fill_and_save(board, lock=False):
 
 
 def fill(lock=False):
-    board = pcbnew.LoadBoard(str(PCB))
-    if lock:
-        for t in board.GetTracks():
-            t.SetLocked(True)
-    pcbnew.ZONE_FILLER(board).Fill(board.Zones())
-    pcbnew.SaveBoard(str(PCB), board)
-    (PROJ / "ocellar.kicad_prl").unlink(missing_ok=True)   # local view state, not a design file
-    tracks = list(board.GetTracks())
-    vias = sum(1 for t in tracks if t.GetClass() == "PCB_VIA")
-    print(f"{PCB.relative_to(ROOT)}: zones filled; {len(tracks) - vias} track segments, {vias} vias")
+    pcb_tools.fill_zones(PCB, lock)
 
 
 if __name__ == "__main__":

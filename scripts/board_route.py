@@ -19,13 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import pcbnew  # noqa: E402
 
 from board_layout import PCB, fill_and_save  # noqa: E402
-
-
-def strip_unlocked(board):
-    """Remove the tracks and vias that are not locked (the router's earlier work)."""
-    for t in list(board.GetTracks()):
-        if not t.IsLocked():
-            board.Remove(t)
+from pcb_tools import strip_unlocked  # noqa: E402
 
 
 def export_dsn(out, plane_only_bottom=False):

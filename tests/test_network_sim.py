@@ -18,7 +18,8 @@ def design():
 
 @pytest.fixture(scope="module")
 def honest(design):
-    return network_sim.transient(duration_s=0.6, design=design), network_sim.frequency_response(design=design)
+    bench = network_sim.design_bench(design)
+    return network_sim.transient(bench, duration_s=0.6), network_sim.frequency_response(bench)
 
 
 def _verdicts(found):
@@ -26,7 +27,7 @@ def _verdicts(found):
 
 
 def test_network_matches_numpy_and_its_filters(design, honest):
-    v = _verdicts(network_checks.network_checks(*honest, design))
+    v = _verdicts(network_checks.network_checks(*honest, network_sim.design_bench(design)))
     assert all(v.values()), [k for k, ok in v.items() if not ok]
 
 
@@ -35,9 +36,11 @@ def _largest_input(row):
 
 
 def _run(broken, design):
-    tran = network_sim.transient(duration_s=0.6, design=broken)
-    freq = network_sim.frequency_response(design=broken)
-    return _verdicts(network_checks.network_checks(tran, freq, design))
+    """Simulate the broken network, judge it against the intact design's numpy route."""
+    drawn = network_sim.design_bench(broken)
+    judged = network_sim.Bench(drawn.name, design, drawn.deck, drawn.drive, drawn.outputs, drawn.ref, drawn.cx)
+    tran = network_sim.transient(judged, duration_s=0.6)
+    return _verdicts(network_checks.network_checks(tran, network_sim.frequency_response(judged), judged))
 
 
 def test_one_resistor_off_fails_the_gain(design):
@@ -61,7 +64,7 @@ def test_an_input_on_the_wrong_node_fails_the_match(design):
 def test_a_phase_off_by_half_a_degree_fails(design, honest):
     tran, freq = honest
     late = {state: (output, gain, phase - 0.5) for state, (output, gain, phase) in freq.items()}
-    v = _verdicts(network_checks.network_checks(tran, late, design))
+    v = _verdicts(network_checks.network_checks(tran, late, network_sim.design_bench(design)))
     phases = [name for name in v if ".phase_" in name]
     assert phases and not any(v[name] for name in phases)
     assert all(v[name] for name in v if ".gain_" in name)

@@ -30,7 +30,7 @@ from bioflight.models.accel.geometry import ADXL345_KAPPA, chip_array, quadrotor
 from bioflight.models.accel.kinematics import G0, STATES
 
 __all__ = ["ARRANGEMENTS", "Candidate", "candidates", "axis_noise_adxl335", "ADXL345_NOISE", "FLIGHT_RATES",
-           "reduced_bias"]
+           "reduced_bias", "assess"]
 
 #: ADXL345 reading noise, m/s^2 rms (0.75 LSB at 100 Hz output rate, 13.05 LSB per m/s^2).
 ADXL345_NOISE = 0.75 / ADXL345_KAPPA
@@ -84,6 +84,12 @@ def candidates(f3db_hz=50.0):
     diss = quadrotor_chips(kappa=1.0)
     out.append(_candidate("dissertation", diss, np.full(diss.n, ADXL345_NOISE)))
     return out
+
+
+def assess(name, array, f3db_hz=50.0):
+    """A :class:`Candidate` for any array of ADXL335s (unit gains): rank, unseen states, the bound."""
+    xy, z = axis_noise_adxl335(f3db_hz)
+    return _candidate(name, array, _noise_for(array, xy, z))
 
 
 #: What the flat board's reduced estimator leaves out: each folds into a kept state

@@ -5,7 +5,9 @@ rounding of every weight and what it does to force and torque, and a 1 % toleran
 Each output row k is v_k = sum_i w_ki (v_i - VREF) with w_k = s_k E M_k, E M in N (or N m)
 per volt of ADXL335 output and s_k the output scale: full scale ``FULL_SCALE`` maps to
 ``OUTPUT_SWING`` volts about VREF. Each row's feedback resistor puts its largest weight's
-resistor at ``R_MIN``; inputs that would need more than ``R_MAX`` are left out. The accelerometer
+resistor between ``R_MIN`` and twice that, chosen among the E96 values so that the rounded
+resistors come closest to the weights (:func:`best_row`); inputs that would need more than
+``R_MAX`` are left out. The accelerometer
 outputs are taken as buffered (the 32 kOhm outputs would otherwise load into every row).
 """
 
@@ -17,13 +19,14 @@ from bioflight.analysis.accel.board_design import ARRANGEMENTS
 from bioflight.analysis.devices.benches import ADXL_LIB
 from bioflight.analysis.tools.libparams import subckt_params
 from bioflight.models.accel import summing
+from bioflight.models.accel.array import SensorArray
 from bioflight.models.accel.estimator import estimator
 from bioflight.models.accel.geometry import chip_array
 from bioflight.models.accel.inertia import INERTIA_2_32, MASS_KG, force_torque_matrix
-from bioflight.models.accel.kinematics import G0, specific_state
+from bioflight.models.accel.kinematics import G0, STATES, specific_state
 from bioflight.models.accel.trajectory import hand_motion
 
-__all__ = ["OUTPUTS", "FULL_SCALE", "OUTPUT_SWING", "R_MIN", "R_MAX", "Row", "NetworkDesign", "network_design"]
+__all__ = ["OUTPUTS", "FULL_SCALE", "OUTPUT_SWING", "R_MIN", "R_MAX", "Row", "PROBES", "probe_states", "probe_readings", "row_error", "axis_names", "best_row", "NetworkDesign", "network_design"]
 
 OUTPUTS = ("Fx", "Fy", "Fz", "tau_x", "tau_y", "tau_z")
 #: Full scale of each output (N, N m): assumptions for a 1 kg quadrotor -- 1 g sideways,
@@ -58,20 +61,72 @@ class NetworkDesign:
     dropped: int                   # inputs left out (weight too small for R_MAX)
 
 
-def network_design(seed=10, runs=1000, mass=MASS_KG, inertia=INERTIA_2_32):
+#: the states the static error is judged on: each alone, scaled to drive its output to full scale
+PROBES = ("ax", "ay", "az", "pdot", "qdot", "rdot")
+
+
+def probe_states(c, weights):
+    """(probes, 12): each probe state alone, scaled so that the output it drives most, through the
+    measurement matrix ``c`` (volts per unit state) and the wanted ``weights`` (rows, axes),
+    reaches full scale."""
+    xs = []
+    for state in PROBES:
+        x = np.zeros(c.shape[1])
+        x[STATES.index(state)] = 1.0
+        xs.append(x * OUTPUT_SWING / np.abs(weights @ (c @ x)).max())
+    return np.array(xs)
+
+
+def probe_readings(c, weights):
+    """Readings (probes, axes) of the probe states and the ideal outputs (probes, rows)."""
+    y = probe_states(c, weights) @ c.T
+    return y, y @ weights.T
+
+
+def row_error(network, y, ideal_k):
+    """The static error of one row (a :class:`summing.Network`): largest over the probes, / swing."""
+    return float(np.abs(y @ summing.weights_of(network) - ideal_k).max() / OUTPUT_SWING)
+
+
+def best_row(w, y, ideal_k):
+    """The row's network and its E96 rounding, with the feedback resistor chosen among the E96
+    values that put the largest weight's resistor between R_MIN and 2 R_MIN: the one whose
+    rounded resistors make the smallest static error over the probes (a weight's error alone
+    says little: the torque rows cancel large weights against each other)."""
+    best = None
+    for rf in R_MIN * np.abs(w).max() * summing.E96[summing.E96 < 2.0]:
+        net = summing.design(w, float(summing.nearest_e96(rf)), R_MAX)
+        e96 = net.rounded()
+        err = row_error(e96, y, ideal_k)
+        if best is None or err < best[0]:
+            best = (err, net, e96)
+    return best[1], best[2]
+
+
+def axis_names(chips):
+    """Net names of the chips' axes: ``POD1_X`` ... (one per axis, chip by chip)."""
+    return tuple(f"{c.name}_{a}" for c in chips for a in "XYZ")
+
+
+def network_design(seed=10, runs=1000, mass=MASS_KG, inertia=INERTIA_2_32, chips=None):
+    """The rows for ``chips`` (a list of :class:`board_geometry.Chip`, as read from the board),
+    or for the study's nominal pods arrangement when None."""
     p = subckt_params(ADXL_LIB, "ADXL335")
     vs = 3.0
     volts = p["SENS"] * vs / G0                            # V per m/s^2
-    arr = chip_array(ARRANGEMENTS["pods"], kappa=volts)
+    if chips is None:
+        arr = chip_array(ARRANGEMENTS["pods"], kappa=volts)
+    else:
+        arr = SensorArray.from_chips([c.position for c in chips], [c.rotation for c in chips], kappa=volts)
     em = force_torque_matrix(mass, inertia) @ estimator(arr.measurement_matrix(), "pods")
     scale = OUTPUT_SWING / FULL_SCALE
     rows, dropped = [], 0
+    wanted = scale[:, None] * em
+    y_probe, ideal = probe_readings(arr.measurement_matrix(), wanted)
     for k, name in enumerate(OUTPUTS):
-        w = scale[k] * em[k]
-        rf = R_MIN * np.abs(w).max()
-        net = summing.design(w, rf, R_MAX)
+        w = wanted[k]
+        net, e96 = best_row(w, y_probe, ideal[:, k])
         dropped += int(np.sum(~np.isfinite(net.r_in) & (w != 0)))
-        e96 = net.rounded()
         rows.append(Row(name, net, e96, w, summing.weights_of(e96)))
     # the motion: the hand-held calibration motion, as readings in volts about the 0 g level
     rng = np.random.default_rng(seed)
@@ -89,4 +144,5 @@ def network_design(seed=10, runs=1000, mass=MASS_KG, inertia=INERTIA_2_32):
             net = summing.Network(jitter(r.e96.r_in), r.e96.positive, float(jitter(r.e96.rf)),
                                   float(jitter(r.e96.rg_p)), float(jitter(r.e96.rg_n)))
             tol[run, k] = np.sqrt(np.mean((y @ summing.weights_of(net) - ideal[:, k]) ** 2)) / OUTPUT_SWING
-    return NetworkDesign(arr.labels, arr, volts, em, scale, rows, err_e96, tol, dropped)
+    labels = axis_names(chips) if chips is not None else arr.labels
+    return NetworkDesign(labels, arr, volts, em, scale, rows, err_e96, tol, dropped)

@@ -1,8 +1,8 @@
-"""The pods' estimator network simulated in ngspice, driven by rigid-body motion (a step
-toward issue 10, items 5 and 6; the KiCad board's exported netlist will take this design
-netlist's place, and the drives and comparisons stay).
+"""The pods' estimator network simulated in ngspice, driven by rigid-body motion (issue 10,
+items 5 and 6), on a :class:`Bench`: the KiCad board's exported netlist (``analysis/accel/board``)
+or the design netlist below, written from the rows' values before the board existed.
 
-The deck: six ADXL335 models (``spice/models/adxl335.lib``) on 3.0 V with 0.1 uF on every
+The design netlist: six ADXL335 models (``spice/models/adxl335.lib``) on 3.0 V with 0.1 uF on every
 output, an ISL28208 follower per axis (the 32 kOhm outputs must not be loaded), six
 ISL28208 summing rows with the E96 resistors of ``estimator_network``, VREF = VS/2 of the
 accelerometers' own supply (ratiometric). The op-amps run from 5 V: the ISL28208's input
@@ -17,20 +17,37 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from bioflight.analysis.accel.estimator_network import FULL_SCALE, OUTPUTS, network_design
+from bioflight.analysis.accel.estimator_network import FULL_SCALE, OUTPUTS
 from bioflight.analysis.devices.benches import ADXL_LIB, ISL_LIB, header
 from bioflight.analysis.tools.libparams import subckt_params
-from bioflight.analysis.tools.ngspice import Analysis, run_deck
+from bioflight.analysis.tools.ngspice import Analysis, run_deck, vector
 from bioflight.models.accel.inertia import INERTIA_2_32, MASS_KG, force_torque
 from bioflight.models.accel.kinematics import G0, STATES, point_matrix, specific_state
 from bioflight.models.accel.trajectory import hand_motion
 
-__all__ = ["VS_SENSOR", "VS_OPAMP", "CX", "FLIGHT_MOTION", "axis_poles", "chip_forces", "deck", "transient",
-           "frequency_response", "Transient"]
+__all__ = ["VS_SENSOR", "VS_OPAMP", "CX", "FLIGHT_MOTION", "Bench", "design_bench", "axis_poles", "axis_filters",
+           "chip_forces", "deck", "transient", "frequency_response", "Transient"]
 
 VS_SENSOR = 3.0
 VS_OPAMP = 5.0
 CX = 0.1e-6
+
+
+@dataclass
+class Bench:
+    """A netlist of the network and how to drive and read it.
+
+    ``deck(drive_lines)`` gives the circuit with the drives; ``drive(c, a)`` names the node that
+    carries chip c's specific force along its axis a ('x', 'y', 'z'), in g; ``outputs`` are the
+    six output nodes and ``ref`` the reference they are read about; ``design`` is numpy's side
+    (E M, the output scale, the rows' weights) and ``cx`` each axis' filter capacitor (F)."""
+    name: str
+    design: object
+    deck: object
+    drive: object
+    outputs: tuple
+    ref: str
+    cx: np.ndarray
 
 
 def _chip_frames(arr):
@@ -40,7 +57,7 @@ def _chip_frames(arr):
 
 
 def deck(design, drive_lines):
-    """The netlist text; ``drive_lines`` define the sources ``ax<c>``, ``ay<c>``, ``az<c>`` (g)."""
+    """The design netlist's text; ``drive_lines`` define the sources ``ax<c>``, ``ay<c>``, ``az<c>`` (g)."""
     chips = len(design.labels) // 3
     lines = [header("pods estimator network (design netlist)", ADXL_LIB, ISL_LIB).rstrip(),
              f"VS vs 0 DC {VS_SENSOR}", f"VOP vop 0 DC {VS_OPAMP}", "Bref ref 0 V = V(vs)/2", *drive_lines]
@@ -64,6 +81,12 @@ def deck(design, drive_lines):
     return "\n".join(lines)
 
 
+def design_bench(design):
+    """The design netlist (written here from the rows' E96 values, not from KiCad)."""
+    return Bench("design netlist", design, lambda drives: deck(design, drives), lambda c, a: f"a{a}{c}",
+                 tuple(f"out{k}" for k in range(6)), "ref", np.full(len(design.labels), CX))
+
+
 @dataclass
 class Transient:
     t: np.ndarray
@@ -73,16 +96,17 @@ class Transient:
     full_scale: np.ndarray
 
 
-def axis_poles():
-    """The ADXL335 model's poles with CX (rad/s): the 32 kOhm RC, the x/y and the z internal pole."""
+def axis_poles(cx=CX):
+    """The ADXL335 model's poles with cx (rad/s): the 32 kOhm RC, the x/y and the z internal pole."""
     p = subckt_params(ADXL_LIB, "ADXL335")
-    return 1 / (p["ROUT"] * CX), 2 * np.pi * p["FXY"], 2 * np.pi * p["FZ"]
+    return 1 / (p["ROUT"] * cx), 2 * np.pi * p["FXY"], 2 * np.pi * p["FZ"]
 
 
-def _sensor_filter():
-    """An x/y axis' response: the RC and the internal pole."""
-    w_rc, w_int, _ = axis_poles()
-    return signal.lti([], [-w_int, -w_rc], w_int * w_rc)
+def axis_filters(cx):
+    """Per axis (chip by chip, x y z): the RC pole with that axis' capacitor and the internal pole."""
+    cx = np.asarray(cx, dtype=float)
+    w_rc, w_xy, w_z = axis_poles(cx)
+    return w_rc, np.where(np.arange(len(cx)) % 3 == 2, w_z, w_xy)
 
 
 def chip_forces(design, x):
@@ -97,10 +121,10 @@ def chip_forces(design, x):
 FLIGHT_MOTION = {"tilt_deg": 30.0, "yaw_deg": 20.0, "translation_m": 0.1}
 
 
-def transient(duration_s=2.0, rate_hz=1000.0, seed=10, design=None):
+def transient(bench, duration_s=2.0, rate_hz=1000.0, seed=10):
     """The network on a flight-like motion: SPICE outputs, numpy's E M y and the truth, each
     less its mean after the first 0.2 s (gravity and the offsets are constants a trim removes)."""
-    design = design or network_design(runs=10)
+    design = bench.design
     t = np.arange(int(duration_s * rate_hz)) / rate_hz
     s = hand_motion(np.random.default_rng(seed), **FLIGHT_MOTION).states(t)
     f_chip = chip_forces(design, specific_state(s.a, s.omega, s.alpha, s.g_body))
@@ -108,14 +132,17 @@ def transient(duration_s=2.0, rate_hz=1000.0, seed=10, design=None):
     for c in range(f_chip.shape[1]):
         for a, name in enumerate("xyz"):
             pts = " ".join(f"{tt:.6g} {v:.8g}" for tt, v in zip(t, f_chip[:, c, a]))
-            drives.append(f"V{name}{c} a{name}{c} 0 PWL({pts})")
-    res, = run_deck(deck(design, drives), [Analysis(f"tran {1 / rate_hz:.6g} {duration_s:.6g} 0 {1 / rate_hz:.6g}",
-                                                    ["time", "v(ref)"] + [f"v(out{k})" for k in range(6)])],
-                    name="pods_tran")
-    volts = np.column_stack([np.interp(t, res["time"], res[f"v(out{k})"] - res["v(ref)"]) for k in range(6)])
+            drives.append(f"Vacc_{c}{name} {bench.drive(c, name)} 0 PWL({pts})")
+    outs = [f"v({n})" for n in bench.outputs]
+    res, = run_deck(bench.deck(drives), [Analysis(f"tran {1 / rate_hz:.6g} {duration_s:.6g} 0 {1 / rate_hz:.6g}",
+                                                  ["time", f"v({bench.ref})"] + outs)],
+                    name=f"{bench.name.replace(' ', '_')}_tran")
+    volts = np.column_stack([np.interp(t, res["time"], vector(res, o) - vector(res, f"v({bench.ref})"))
+                             for o in outs])
     y = design.volts_per_ms2 * G0 * f_chip.reshape(len(t), -1)                  # volts about 0 g
-    filt = _sensor_filter()
-    y_f = np.column_stack([signal.lsim(filt, y[:, i] - y[0, i], t)[1] + y[0, i] for i in range(y.shape[1])])
+    w_rc, w_int = axis_filters(bench.cx)
+    y_f = np.column_stack([signal.lsim(signal.lti([], [-w_int[i], -w_rc[i]], w_int[i] * w_rc[i]),
+                                       y[:, i] - y[0, i], t)[1] + y[0, i] for i in range(y.shape[1])])
     truth = force_torque(MASS_KG, INERTIA_2_32, s.a - s.g_body, s.omega, s.alpha)
     settle = t > 0.2
 
@@ -125,25 +152,26 @@ def transient(duration_s=2.0, rate_hz=1000.0, seed=10, design=None):
                      FULL_SCALE.copy())
 
 
-def frequency_response(omegas=(10.0, 100.0), design=None):
+def frequency_response(bench, omegas=(10.0, 100.0)):
     """Gain and phase of the network against the static E M, one state at a time:
     {state: (output it drives most, gain ratio (len(omegas),), phase deg (len(omegas),))}."""
-    design = design or network_design(runs=10)
+    design = bench.design
     freqs = np.asarray(omegas, dtype=float) / (2 * np.pi)
+    outs = [f"v({n})" for n in bench.outputs]
     out = {}
     for state in ("ax", "ay", "az", "pdot", "qdot", "rdot"):
         x = np.zeros(12)
         x[STATES.index(state)] = 1.0
         f_chip = chip_forces(design, x)
-        drives = [f"V{n}{c} a{n}{c} 0 DC 0 AC {f_chip[c, a]:.10g}" for c in range(len(f_chip))
+        drives = [f"Vacc_{c}{n} {bench.drive(c, n)} 0 DC 0 AC {f_chip[c, a]:.10g}" for c in range(len(f_chip))
                   for a, n in enumerate("xyz")]
-        res, = run_deck(deck(design, drives), [Analysis(f"ac dec 40 {freqs.min() / 2:.6g} {freqs.max() * 2:.6g}",
-                                                        ["frequency"] + [f"v(out{k})" for k in range(6)])],
-                        name=f"pods_ac_{state}")
+        res, = run_deck(bench.deck(drives), [Analysis(f"ac dec 40 {freqs.min() / 2:.6g} {freqs.max() * 2:.6g}",
+                                                      ["frequency"] + outs)],
+                        name=f"{bench.name.replace(' ', '_')}_ac_{state}")
         f = np.real(res["frequency"])
         ideal = design.scale * (design.em @ (design.volts_per_ms2 * G0 * f_chip.reshape(-1)))
         k = int(np.argmax(np.abs(ideal)))
-        v = res[f"v(out{k})"]
+        v = vector(res, outs[k])
         h = np.interp(freqs, f, np.real(v)) + 1j * np.interp(freqs, f, np.imag(v))
         out[state] = (OUTPUTS[k], np.abs(h) / abs(ideal[k]), np.degrees(np.angle(h / ideal[k])))
     return out

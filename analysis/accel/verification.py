@@ -3,7 +3,8 @@
 import time
 from dataclasses import dataclass, field
 
-from bioflight.analysis.accel import checks, network_checks, network_sim, studies
+from bioflight.analysis.accel import checks, studies
+from bioflight.analysis.accel.board_study import board_study
 from bioflight.analysis.accel.estimator_network import network_design
 from bioflight.analysis.devices import adxl335
 
@@ -49,12 +50,9 @@ def accel_study(progress=None, quick=False):
     subsets = timed("subset study (3.17)/(3.18)", lambda: studies.subset_study(cal["own"], subsets=60 if quick else 500))
     device = timed("ADXL335 model bench", adxl335.checks)
     design = timed("estimator network for the motor pods", lambda: network_design(runs=100 if quick else 1000))
-    tran = timed("the network in ngspice, time domain", lambda: network_sim.transient(
-        duration_s=0.8 if quick else 2.0, design=design))
-    freq = timed("the network in ngspice, frequency domain", lambda: network_sim.frequency_response(design=design))
-    network = {"design": design, "transient": tran, "frequency": freq,
-               "checks": network_checks.network_checks(tran, freq, design)}
-    found = (checks.model_checks() + device + network["checks"] + checks.crb_checks(crb) + checks.noise_checks(noise)
+    board = board_study(timed, quick)
+    network = {"design": design, "board": board}
+    found = (checks.model_checks() + device + board.checks + checks.crb_checks(crb) + checks.noise_checks(noise)
              + checks.position_checks(position, first, exact) + checks.calibration_checks(cal)
              + checks.subset_checks(subsets, subsets.expected_fit))
     return AccelResults(crb, noise, position, first, exact, cal, subsets, studies.fig_2_9_traces(), device, network,

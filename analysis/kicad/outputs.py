@@ -42,6 +42,7 @@ _COPIES = {"{p}-bom.csv": ("bom", "{l}-bom.csv"), "{p}-all-pos.csv": ("positions
            "{p}.pdf": ("schematic_pdf", "{l}-schematic.pdf"), "{p}-top.svg": ("board_svg", "{l}-top.svg"),
            "{p}-bottom.svg": ("board_svg_bottom", "{l}-bottom.svg"),
            "{p}-assembly-top.pdf": ("assembly_pdf", "{l}-assembly-top.pdf"),
+           "{p}-assembly-bottom.pdf": ("assembly_bottom_pdf", "{l}-assembly-bottom.pdf"),
            "{p}-render-top.png": ("render_png", "{l}-render-top.png"),
            "{p}-render-iso.png": ("render_iso_png", "{l}-render-iso.png"),
            "{p}-erc.json": ("erc_json", "{l}-erc.json"), "{p}-drc.json": ("drc_json", "{l}-drc.json"),

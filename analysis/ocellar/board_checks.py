@@ -14,25 +14,26 @@ from bioflight.analysis.tools.checks import bound_check
 __all__ = ["kicad_checks", "count_checks", "board_step"]
 
 
-def kicad_checks(project=PROJECT, stage="KiCad project"):
+def kicad_checks(project=PROJECT, stage="KiCad project", prefix="board"):
     """ERC and DRC (with schematic parity) of ``project`` as checks; returns (checks, data).
 
     The JSON reports are written beside the manufacturing outputs."""
     reports = project.outputs_dir
     erc = run_erc(project.schematic, reports / f"{project.label}-erc.json")
     drc = run_drc(project.pcb, reports / f"{project.label}-drc.json")
-    return count_checks(erc, drc, stage), {"erc": erc, "drc": drc}
+    return count_checks(erc, drc, stage, prefix), {"erc": erc, "drc": drc}
 
 
-def count_checks(erc, drc, stage="KiCad project"):
+def count_checks(erc, drc, stage="KiCad project", prefix="board"):
     """ERC errors and warnings, DRC violations, unconnected items and parity issues: each must be 0."""
-    return [bound_check("board.erc_errors", "kicad-cli sch erc", erc["errors"], 0, "count", stage=stage),
-            bound_check("board.erc_warnings", "kicad-cli sch erc", erc["warnings"], 0, "count", stage=stage,
+    return [bound_check(f"{prefix}.erc_errors", "kicad-cli sch erc", erc["errors"], 0, "count", stage=stage),
+            bound_check(f"{prefix}.erc_warnings", "kicad-cli sch erc", erc["warnings"], 0, "count", stage=stage,
                         note=f"{erc['exclusions']} excluded"),
-            bound_check("board.drc_violations", "kicad-cli pcb drc", drc["violations"], 0, "count", stage=stage),
-            bound_check("board.drc_unconnected", "kicad-cli pcb drc", drc["unconnected"], 0, "count", stage=stage),
-            bound_check("board.schematic_parity", "kicad-cli pcb drc --schematic-parity", drc["parity"], 0, "count",
-                        stage=stage)]
+            bound_check(f"{prefix}.drc_violations", "kicad-cli pcb drc", drc["violations"], 0, "count", stage=stage),
+            bound_check(f"{prefix}.drc_unconnected", "kicad-cli pcb drc", drc["unconnected"], 0, "count",
+                        stage=stage),
+            bound_check(f"{prefix}.schematic_parity", "kicad-cli pcb drc --schematic-parity", drc["parity"], 0,
+                        "count", stage=stage)]
 
 
 def board_step(v, ctx):

@@ -26,7 +26,9 @@ from bioflight.analysis.ocellar.identification.study import run_study
 from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.devices.isl28208 import params as opamp_params
+from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
 from bioflight.analysis.report.accel import sections as accel_sections
+from bioflight.analysis.report.accel.board import board_section as accel_board_section
 from bioflight.analysis.report.document import Document, check_writable, mark_stale
 from bioflight.analysis.report.ocellar import chain as chain_sections
 from bioflight.analysis.report.ocellar import robustness as robustness_sections
@@ -109,8 +111,12 @@ def _build(args, out):
     with ThreadPoolExecutor(max_workers=1) as pool:
         board_files = None if what_if else pool.submit(kicad_outputs.outputs, PROJECT, render=not args.no_render,
                                                        checks=False)
+        accel_files = None if getattr(args, "no_accel", False) else pool.submit(
+            kicad_outputs.outputs, ACCEL_PROJECT, render=not args.no_render, checks=False)
         v = run(args.values, progress=not args.quiet, extra_steps=extra, mc_runs=args.mc_runs)
         files = board_files.result() if board_files else {}
+        if accel_files:
+            found["accel_files"] = accel_files.result()
     sens = []
     if not args.no_sensitivity:
         _say(args, "[+] sensitivity to the assumed op-amp figures ...")
@@ -173,6 +179,10 @@ def _sections(doc, v, files, sens, found):
                 "accel-calibration")
         doc.add("Random subsets of the calibrated axes (3.17), (3.18), fig. 3.20", accel_sections.subset_section(acc),
                 "accel-subsets")
+        board = acc.network["board"]
+        summary = kicad_outputs.board_summary(ACCEL_PROJECT, erc=board.kicad["erc"], drc=board.kicad["drc"])
+        doc.add("The analog estimator daughterboard (ch. 1.3), simulated from its own schematic",
+                accel_board_section(board, summary, found.get("accel_files", {})), "accel-board")
     doc.part("")
     timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
     if "accel" in found:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CSS", "SCRIPT", "esc", "fmt", "figure_html", "image_html", "checks_table", "channel_table",
+__all__ = ["CSS", "SCRIPT", "board_facts_table", "esc", "fmt", "figure_html", "image_html", "checks_table", "channel_table",
            "matrix_table", "rows_table", "verdict", "agreement_cell", "markdown_paragraphs", "inconsistency_notes"]
 
 CSS = """body{font-family:system-ui,sans-serif;max-width:1180px;margin:auto;padding:1em;color:#222;line-height:1.4}
@@ -218,3 +218,18 @@ def inconsistency_notes(path):
         heading, _, rest = body.partition("\n")
         notes[anchor] = (re.sub(r"^#+\s*", "", heading).strip(), markdown_paragraphs(rest))
     return notes
+
+
+def board_facts_table(summary):
+    """A board's size, layers, routing, parts, rules and KiCad version (kicad.outputs.board_summary)."""
+    rules = summary.get("rules", {})
+    facts = [("size", f"{summary.get('width_mm', float('nan')):.1f} x {summary.get('height_mm', float('nan')):.1f} mm"),
+             ("copper layers", f"{summary.get('layer_count', '?')} ({', '.join(summary.get('copper_layers', []))}), "
+                               f"{summary.get('thickness_mm', '?')} mm"),
+             ("routing", f"{summary.get('track_segments', '?')} track segments, {summary.get('vias', '?')} vias, "
+                         f"widths {summary.get('track_widths_mm', '?')} mm, {summary.get('zones', '?')} zones"),
+             ("parts on the board", str(summary.get("parts_on_board", "?"))),
+             ("rules", ", ".join(f"{k} {x}" for k, x in rules.items()) if isinstance(rules, dict) else str(rules)),
+             ("KiCad", str(summary.get("kicad", "")))]
+    return "<table>" + "".join(f"<tr><th class=l>{esc(k)}</th><td class=l>{esc(x)}</td></tr>" for k, x in facts) \
+        + "</table>"

@@ -43,7 +43,7 @@ from decimal import Decimal, InvalidOperation
 
 from bioflight.analysis.tools.errors import ValueFormatError
 
-__all__ = ["KicadValueError", "KICAD_EXAMPLES", "parse_kicad_value", "kicad_spice_text",
+__all__ = ["format_kicad_value", "KicadValueError", "KICAD_EXAMPLES", "parse_kicad_value", "kicad_spice_text",
            "parse_spice_number", "sim_param_value", "part_value"]
 
 KICAD_EXAMPLES = "1.1k, 2k2, 1M, 470n"
@@ -403,3 +403,25 @@ def part_value(fields, kind, where, allow_zero=False):
     if text is None:
         return parse_kicad_value(fields.get("Value") or "", where, allow_zero)
     return parse_spice_number(text, f"{where} Sim.Params {kind.lower()}", allow_zero)
+
+
+def format_kicad_value(value, digits=3):
+    """A resistance (or any value) in KiCad's notation with ``digits`` significant figures:
+    10000 -> '10k', 1.62e6 -> '1M62', 49.9 -> '49R9', 499 -> '499', and 4020 -> '4.02k' (KiCad's
+    letter form takes no 0 after the letter)."""
+    value = float(value)
+    if not (value > 0 and math.isfinite(value)):
+        raise ValueError(f"cannot write {value!r} as a component value")
+    for scale, letter in ((1e6, "M"), (1e3, "k"), (1.0, "R")):
+        if value >= scale or scale == 1.0:
+            break
+    mant = f"{value / scale:.{digits}g}"
+    if "e" in mant:                       # 1000 k rounds up to the next prefix
+        return format_kicad_value(round(value / scale) * scale * 1.0000001, digits)
+    whole, _, frac = mant.partition(".")
+    frac = frac.rstrip("0")
+    if letter == "R" and not frac:
+        return whole
+    if "0" in frac:                       # KiCad reads 4k7 but not 4k02: write 4.02k
+        return f"{whole}.{frac}{'' if letter == 'R' else letter}"
+    return f"{whole}{letter}{frac}"

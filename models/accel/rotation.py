@@ -6,7 +6,7 @@ Body rates from a quaternion path: q_dot = 1/2 q (x) [0, omega], so omega = 2 ve
 
 import numpy as np
 
-__all__ = ["quat_to_matrix", "matrix_to_quat", "quat_multiply", "quat_conjugate", "euler_to_matrix",
+__all__ = ["matrix_to_euler", "quat_to_matrix", "matrix_to_quat", "quat_multiply", "quat_conjugate", "euler_to_matrix",
            "body_rates", "make_continuous", "rotation_vector_to_quat"]
 
 
@@ -101,3 +101,13 @@ def body_rates(q, q_dot):
     q = np.asarray(q, dtype=float)
     norm2 = np.einsum("...i,...i->...", q, q)[..., None]
     return 2.0 * quat_multiply(quat_conjugate(q), q_dot)[..., 1:] / norm2
+
+
+def matrix_to_euler(m):
+    """Aerospace 3-2-1 angles (roll, pitch, yaw) of a rotation matrix, the inverse of
+    :func:`euler_to_matrix` for |pitch| < 90 deg."""
+    m = np.asarray(m, dtype=float)
+    pitch = -np.arcsin(np.clip(m[..., 2, 0], -1.0, 1.0))
+    roll = np.arctan2(m[..., 2, 1], m[..., 2, 2])
+    yaw = np.arctan2(m[..., 1, 0], m[..., 0, 0])
+    return np.stack([roll, pitch, yaw], -1)

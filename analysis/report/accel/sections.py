@@ -31,21 +31,6 @@ def _flat_board_refusal():
     return "(accepted: no refusal)"
 
 
-def _network_sim_html(res):
-    from bioflight.analysis.accel.estimator_network import OUTPUTS
-    from bioflight.analysis.accel.network_sim import FLIGHT_MOTION, VS_OPAMP, VS_SENSOR
-    net = res.network
-    return f"""<p>The network in ngspice (<code>analysis/accel/network_sim.py</code>; a design netlist until the KiCad
-board's export replaces it): six ADXL335 models on {VS_SENSOR:g} V with 0.1 uF, an ISL28208 follower per axis, the six
-E96 rows on ISL28208s from {VS_OPAMP:g} V (their input range ends 1.8 V below the positive rail, so on 3 V they could
-not take VREF = 1.5 V), VREF = VS/2 of the sensors' supply. Drives: each chip's specific force along its own axes,
-from a flight-like motion ({esc(', '.join(f'{k} {v:g}' for k, v in FLIGHT_MOTION.items()))}) as PWL sources, and one
-state at a time as AC sources.</p>
-{figure_html(plots.network_figure(net['transient'], OUTPUTS), "estimator network",
-             "Fz, tau_x and tau_z: ngspice against numpy's E M y (with the sensors' own filter) and the truth")}
-{checks_table(net['checks'])}"""
-
-
 def _network_html():
     from bioflight.analysis.accel import estimator_network as en
     d = en.network_design()
@@ -124,7 +109,8 @@ bandwidth. Every figure is measured back from a simulation bench (<code>analysis
 noise, poles, full scale and swing are assumptions, named in the library.</p>
 {checks_table(res.adxl335)}
 {_board_design_html()}
-{_network_sim_html(res)}"""
+<p>The board these numbers led to, and its simulation from its own schematic, are in the section on the
+daughterboard below.</p>"""
 
 
 def study_section(res):

@@ -4,7 +4,7 @@ chain checks run on its own exported netlist."""
 
 from pathlib import Path
 
-from bioflight.analysis.report.html import checks_table, esc, fmt, image_html, rows_table
+from bioflight.analysis.report.html import board_facts_table, checks_table, esc, fmt, image_html, rows_table
 from bioflight.analysis.ocellar.copper_checks import QUIET_CLEARANCE_MM
 from bioflight.analysis.report.ocellar.chain import of
 
@@ -53,16 +53,7 @@ whole under every op-amp input and every Rs-Cs junction.</p>
 def board_section(v, summary, files):
     b = v.data["board"]
     chain = b["chain"]
-    rules = summary.get("rules", {})
-    facts = [("size", f"{summary.get('width_mm', float('nan')):.1f} x {summary.get('height_mm', float('nan')):.1f} mm"),
-             ("copper layers", f"{summary.get('layer_count', '?')} ({', '.join(summary.get('copper_layers', []))}), "
-                               f"{summary.get('thickness_mm', '?')} mm"),
-             ("routing", f"{summary.get('track_segments', '?')} track segments, {summary.get('vias', '?')} vias, "
-                         f"widths {summary.get('track_widths_mm', '?')} mm, {summary.get('zones', '?')} zones"),
-             ("parts on the board", str(summary.get("parts_on_board", "?"))),
-             ("rules", ", ".join(f"{k} {x}" for k, x in rules.items()) if isinstance(rules, dict) else str(rules)),
-             ("KiCad", str(summary.get("kicad", "")))]
-    table = "<table>" + "".join(f"<tr><th class=l>{esc(k)}</th><td class=l>{esc(x)}</td></tr>" for k, x in facts) + "</table>"
+    table = board_facts_table(summary)
     pictures = []
     for key, alt in (("render_iso_png", "3D render (kicad-cli pcb render)"),
                      ("board_svg", "top: copper, silkscreen and outline"),
