@@ -108,6 +108,21 @@ def _board_weights(args):
     return 0 if worst <= accel_board.E96_STEP else 1
 
 
+def _flight(args):
+    from bioflight.analysis.flight.roll import roll_checks, roll_study
+    st = roll_study()
+    gm, pm, w_phase, w_gain = st.margins
+    print("1-DOF roll loop (4.54)-(4.60):")
+    print("  G_A poles:        " + ", ".join(f"{p:.4g}" for p in st.ga_poles))
+    print("  closed-loop poles: " + ", ".join(f"{p:.4g}" for p in sorted(st.poles_poly, key=lambda z: z.real)))
+    print(f"  phase margin {pm:.2f} deg at {w_gain:.4g} rad/s; unstable below {gm:.4g} x the gain (at {w_phase:.4g} "
+          f"rad/s); disk margin alpha {st.disk[0]:.4g}")
+    checks = roll_checks(st)
+    for c in checks:
+        print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")
+    return 0 if all(c.passed for c in checks) else 1
+
+
 def _accel(args):
     if args.accel_command == "board-weights":
         return _board_weights(args)
@@ -206,6 +221,8 @@ def _parser():
                                           "(KiCad's Update PCB from Schematic, for edits that need no layout)")
     p.add_argument("--board", choices=("ocellar", "accel"), default="ocellar")
     _accel_parser(sub)
+    sub.add_parser("flight", help="the flight-control models of ch. 4 (today: the 1-DOF roll loop), with their "
+                                  "checks")
     p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
     p.add_argument("netlist", type=Path)
     p.add_argument("--analysis", default="op", help="ngspice analysis command, default 'op'")
@@ -275,6 +292,8 @@ def main(argv=None):
             return _board_sync(args)
         if args.command == "accel":
             return _accel(args)
+        if args.command == "flight":
+            return _flight(args)
         v, html_path, json_path = (_report if args.command == "report" else _check)(args)
     except BioflightError as exc:
         print(f"bioflight: error: {exc}", file=sys.stderr)

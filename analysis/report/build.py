@@ -27,7 +27,9 @@ from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.devices.isl28208 import params as opamp_params
 from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
+from bioflight.analysis.flight.roll import roll_checks, roll_study
 from bioflight.analysis.report.accel import sections as accel_sections
+from bioflight.analysis.report.flight import sections as flight_sections
 from bioflight.analysis.report.accel.board import board_section as accel_board_section
 from bioflight.analysis.report.document import Document, check_writable, mark_stale
 from bioflight.analysis.report.ocellar import chain as chain_sections
@@ -108,6 +110,12 @@ def _build(args, out):
             found["accel"] = result
         extra.append(("accelerometer array: model, figs. 2.9-2.11, calibration, subsets (ch. 2.2, 3.3, 3.4)",
                       accelerometers))
+    def flight(v, ctx):
+        study = roll_study()
+        checks = roll_checks(study)
+        v.checks += checks
+        found["flight"] = (study, checks)
+    extra.append(("flight control: the 1-DOF roll loop (ch. 4.2.2.1)", flight))
     with ThreadPoolExecutor(max_workers=1) as pool:
         board_files = None if what_if else pool.submit(kicad_outputs.outputs, PROJECT, render=not args.no_render,
                                                        checks=False)
@@ -183,6 +191,10 @@ def _sections(doc, v, files, sens, found):
         summary = kicad_outputs.board_summary(ACCEL_PROJECT, erc=board.kicad["erc"], drc=board.kicad["drc"])
         doc.add("The analog estimator daughterboard (ch. 1.3), simulated from its own schematic",
                 accel_board_section(board, summary, found.get("accel_files", {})), "accel-board")
+    if "flight" in found:
+        doc.part("Part III. Flight control (ch. 4)")
+        doc.add("The 1-DOF roll loop (4.54)-(4.60): S_i, T, poles and margins", flight_sections.roll_section(
+            *found["flight"]), "flight-roll")
     doc.part("")
     timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
     if "accel" in found:

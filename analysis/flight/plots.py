@@ -1,0 +1,55 @@
+"""Figures of the flight-control part. Each function takes computed data and returns a Figure
+on an Agg canvas; nothing here computes a result or writes a file."""
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+__all__ = ["roll_bode", "roll_poles"]
+
+
+def _figure(width, height):
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def roll_bode(st, omega):
+    """Fig. 4.25's model curves: magnitude and phase of S_i, T and G_A; the second route dotted."""
+    from bioflight.models.flight import roll
+    fig = _figure(10, 5.0)
+    mag, ph = fig.subplots(2, 1, sharex=True)
+    s = 1j * omega
+    ga = roll.actuator()
+    for label, sys, other, color in (("S_i (4.57)", st.loop.S_i, st.si_poly, "C0"),
+                                     ("T (4.58)", st.loop.T, st.t_poly, "C1"), ("G_A (4.60)", ga, None, "C2")):
+        h = sys(s)
+        mag.semilogx(omega, 20 * np.log10(np.abs(h)), color=color, lw=1.4, label=label)
+        ph.semilogx(omega, np.degrees(np.unwrap(np.angle(h))), color=color, lw=1.4)
+        if other is not None:
+            g = other(s)
+            mag.semilogx(omega, 20 * np.log10(np.abs(g)), ":", color="k", lw=0.8)
+            ph.semilogx(omega, np.degrees(np.unwrap(np.angle(g))), ":", color="k", lw=0.8)
+    mag.set_ylabel("magnitude (dB)")
+    ph.set_ylabel("phase (deg)")
+    ph.set_xlabel("omega (rad/s)")
+    for ax in (mag, ph):
+        ax.grid(alpha=0.3, which="both")
+    mag.legend(fontsize=8, title="solid: interconnection; dotted: polynomial form", title_fontsize=7)
+    return fig
+
+
+def roll_poles(st):
+    """Open-loop poles of G_A and the closed loop's, by both routes."""
+    fig = _figure(6, 4.2)
+    ax = fig.subplots()
+    ax.scatter(st.ga_poles.real, st.ga_poles.imag, marker="x", s=60, color="C3", label="G_A (4.60), open loop")
+    ax.scatter(st.poles_poly.real, st.poles_poly.imag, marker="o", s=60, facecolors="none", edgecolors="C0",
+               label="closed loop, roots of the polynomial")
+    ax.scatter(st.poles_ss.real, st.poles_ss.imag, marker="+", s=60, color="k", label="closed loop, interconnection")
+    ax.axvline(0, color="0.5", lw=0.8)
+    ax.set_xlabel("real (1/s)")
+    ax.set_ylabel("imaginary (rad/s)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return fig

@@ -1,0 +1,93 @@
+"""The 1-DOF roll loop of ch. 4.2.2.1 (issue 11, item 2), computed and checked: S_i (4.57) and
+T (4.58) by the block interconnection against the polynomial forms; the closed-loop poles as
+the interconnection's eigenvalues against the roots of s^2 d_A + K3 (K1 + K2 s) n_A; G_A's
+instability (4.60) by its roots against the Routh array; closed-loop stability by the poles
+against Nyquist's count; the margins (classical and disk)."""
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_text
+from bioflight.models.flight import roll
+
+__all__ = ["OMEGA", "AGREE", "RollStudy", "roll_study", "roll_checks"]
+
+#: the issue's band and agreement for two routes to one transfer function
+OMEGA = np.logspace(-2, 3, 500)
+AGREE = 1e-6
+
+
+@dataclass
+class RollStudy:
+    loop: object                 # models.flight.roll.RollLoop
+    si_poly: object              # (4.57) from the polynomials
+    t_poly: object               # (4.58)
+    si_err: float                # largest relative difference over OMEGA
+    t_err: float
+    poles_ss: np.ndarray         # closed loop, eigenvalues of the interconnection
+    poles_poly: np.ndarray       # roots of the characteristic polynomial
+    ga_poles: np.ndarray         # (4.60)
+    ga_routh: int                # right-half-plane roots of d_A by Routh
+    closed_routh: int            # ... of the characteristic polynomial
+    nyquist_count: int           # encirclements of -1 by L (negative: counter-clockwise)
+    margins: tuple               # gain margin (ratio), phase margin (deg), phase and gain crossovers (rad/s)
+    disk: tuple                  # disk margin alpha, its gain margin (dB), phase margin (deg)
+
+
+def _match_poles(a, b):
+    """Largest |a_i - b_j| / |b_j| over a pairing of two pole sets by nearest neighbour."""
+    b = list(b)
+    worst = 0.0
+    for p in a:
+        k = int(np.argmin([abs(p - q) for q in b]))
+        worst = max(worst, abs(p - b[k]) / max(abs(b[k]), 1e-12))
+        b.pop(k)
+    return worst
+
+
+def roll_study(k1=roll.K1, k2=roll.K2, k3=roll.K3, num=roll.GA_NUM, den=roll.GA_DEN, loop=None):
+    """Everything item 2 asks of the roll loop; ``loop`` replaces the interconnected one (tests)."""
+    loop = loop or roll.loop(k1, k2, k3, num, den)
+    si, t = roll.closed_loop_polynomials(k1, k2, k3, num, den)
+    s = 1j * OMEGA
+
+    def rel(a, b):
+        return float(np.max(np.abs(a(s) - b(s)) / np.abs(b(s))))
+    char = roll.characteristic_polynomial(k1, k2, k3, num, den)
+    gm, pm, _, w_phase, w_gain, _ = ct.stability_margins(loop.open_loop)
+    disk = ct.disk_margins(loop.open_loop, np.logspace(-2, 3, 4000))
+    return RollStudy(loop, si, t, rel(loop.S_i, si), rel(loop.T, t), np.asarray(ct.poles(loop.closed)),
+                     np.roots(char), np.roots(den), roll.routh_sign_changes(den), roll.routh_sign_changes(char),
+                     int(ct.nyquist_response(loop.open_loop).count), (float(gm), float(pm), float(w_phase), float(w_gain)),
+                     tuple(float(x) for x in disk))
+
+
+def roll_checks(st):
+    stage = "flight: 1-DOF roll"
+    out = [bound_check("flight.roll.S_i_two_ways", "(4.57)", st.si_err, AGREE, "relative", stage=stage,
+                       note="S_i by interconnecting fig. 4.22's blocks (python-control) against 1 / (s^2 G_A^-1 + "
+                            "K3 (K1 + K2 s)), largest over 0.01-1000 rad/s"),
+           bound_check("flight.roll.T_two_ways", "(4.58)", st.t_err, AGREE, "relative", stage=stage,
+                       note="T the same way, against K1 K3 / (s^2 G_A^-1 + K3 (K1 + K2 s))"),
+           bound_check("flight.roll.poles_two_ways", "(4.57)", _match_poles(st.poles_ss, st.poles_poly), AGREE,
+                       "relative", stage=stage,
+                       note="eigenvalues of the interconnected loop against the roots of s^2 d_A + K3 (K1 + K2 s) "
+                            "n_A: " + ", ".join(f"{p:.3g}" for p in sorted(st.poles_poly, key=lambda z: z.real))),
+           absolute_check("flight.roll.G_A_rhp_poles", "(4.60)", int(np.sum(st.ga_poles.real > 0)), st.ga_routh, 0,
+                          "poles", stage=stage,
+                          **versus_text("a pair of unstable complex poles", agreement="agrees"
+                                        if int(np.sum(st.ga_poles.real > 0)) == 2
+                                        and np.all(np.abs(st.ga_poles[st.ga_poles.real > 0].imag) > 0) else "differs"),
+                          note="right-half-plane roots of G_A's denominator against the Routh array's sign changes: "
+                               + ", ".join(f"{p:.3g}" for p in st.ga_poles)),
+           absolute_check("flight.roll.closed_loop_rhp_poles", "(4.57)", int(np.sum(st.poles_poly.real > 0)),
+                          st.closed_routh, 0, "poles", stage=stage,
+                          note="right-half-plane closed-loop poles against the Routh array of the characteristic "
+                               "polynomial"),
+           absolute_check("flight.roll.nyquist", "(4.57)", st.nyquist_count,
+                          -int(np.sum(st.ga_poles.real > 0)), 0, "encirclements", stage=stage,
+                          note="Nyquist: L = G_P G_A K3 (K1 + K2 s) must circle -1 once counter-clockwise for each "
+                               "unstable open-loop pole (a third route to the closed loop's stability)")]
+    return out

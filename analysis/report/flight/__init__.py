@@ -1,0 +1,1 @@
+"""The report's flight-control part (dissertation ch. 4)."""

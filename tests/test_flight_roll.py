@@ -1,0 +1,81 @@
+"""The 1-DOF roll loop of ch. 4.2.2.1: both routes to S_i, T and the closed-loop poles agree, G_A
+is unstable as the text says, and every check fails when one route, one count or the loop's
+gain is wrong."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from bioflight.analysis.flight import roll as study
+from bioflight.models.flight import roll
+
+
+def _verdicts(st):
+    return {c.name: c.passed for c in study.roll_checks(st)}
+
+
+@pytest.fixture(scope="module")
+def honest():
+    return study.roll_study()
+
+
+def test_the_model_passes_every_check(honest):
+    v = _verdicts(honest)
+    assert len(v) == 6 and all(v.values()), v
+
+
+def test_poles_are_the_reading_notes(honest):
+    """Independent figures: the poles the reading notes give to three digits."""
+    expected_ga = [-13.74, -3.58, 3.16 + 2.11j, 3.16 - 2.11j]
+    expected_cl = [-2.86 + 17.9j, -2.86 - 17.9j, -3.66, -1.23, -0.19 + 0.11j, -0.19 - 0.11j]
+    for got, want in ((honest.ga_poles, expected_ga), (honest.poles_poly, expected_cl)):
+        for w in want:
+            assert min(abs(g - w) for g in got) <= 0.01 * abs(w) + 0.006
+
+
+def test_a_loop_drawn_with_another_derivative_gain_fails_both_routes():
+    broken = study.roll_study(loop=roll.loop(k2=roll.K2 * 1.01))
+    v = _verdicts(broken)
+    assert not v["flight.roll.S_i_two_ways"] and not v["flight.roll.T_two_ways"]
+    assert not v["flight.roll.poles_two_ways"]
+
+
+def test_a_count_that_disagrees_with_routh_fails(honest):
+    stable_looking = dataclasses.replace(honest, ga_poles=-np.abs(honest.ga_poles.real) + 1j * honest.ga_poles.imag)
+    v = _verdicts(stable_looking)
+    assert not v["flight.roll.G_A_rhp_poles"] and not v["flight.roll.nyquist"]
+
+
+def test_too_little_gain_destabilises_and_nyquist_says_so():
+    """Below the downward gain margin the closed loop has right-half-plane poles: Routh and the
+    roots agree on that, and Nyquist's count is no longer minus the open loop's unstable poles."""
+    weak = study.roll_study(k3=roll.K3 * 0.2)
+    assert np.max(weak.poles_poly.real) > 0
+    v = _verdicts(weak)
+    assert v["flight.roll.closed_loop_rhp_poles"]          # both routes see the same unstable poles
+    assert not v["flight.roll.nyquist"]
+
+
+@pytest.mark.parametrize("roots, rhp", [((-1, -2, -3), 0), ((1, -2, -3), 1), ((1, 2, -3), 2),
+                                        ((1 + 2j, 1 - 2j, -1, -4), 2), ((-1 + 5j, -1 - 5j, 0.5), 1)])
+def test_routh_counts_right_half_plane_roots(roots, rhp):
+    assert roll.routh_sign_changes(np.real(np.poly(roots))) == rhp
+
+
+def test_routh_refuses_a_vanishing_row():
+    with pytest.raises(ValueError, match="vanishes"):
+        roll.routh_sign_changes([1.0, 0.0, 1.0])              # s^2 + 1: roots on the imaginary axis
+
+
+def test_the_report_section_shows_every_check_and_both_figures(honest, tmp_path):
+    from bioflight.analysis.report.document import Document
+    from bioflight.analysis.report.flight.sections import roll_section
+    checks = study.roll_checks(honest)
+    doc = Document("flight", checks, {"control": "x"})
+    doc.part("Part III")
+    doc.add("roll", roll_section(honest, checks))
+    html = doc.write(tmp_path / "r")[0].read_text()
+    assert all(c.name in html for c in checks)
+    assert '<img alt="fig. 4.25 model"' in html and '<img alt="roll poles"' in html
+    assert "a pair of unstable complex poles" in html           # the text's words beside the verdict
