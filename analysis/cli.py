@@ -117,7 +117,17 @@ def _flight(args):
     print("  closed-loop poles: " + ", ".join(f"{p:.4g}" for p in sorted(st.poles_poly, key=lambda z: z.real)))
     print(f"  phase margin {pm:.2f} deg at {w_gain:.4g} rad/s; unstable below {gm:.4g} x the gain (at {w_phase:.4g} "
           f"rad/s); disk margin alpha {st.disk[0]:.4g}")
-    checks = roll_checks(st)
+    from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
+    lat = lateral_study()
+    print("2-DOF lateral model (4.61)-(4.63):")
+    print("  open loop:   " + ", ".join(f"{p:.4g}" for p in sorted(lat.open_poly, key=lambda z: z.real)))
+    print("  closed loop: " + ", ".join(f"{p:.4g}" for p in sorted(lat.closed_poly, key=lambda z: z.real)))
+    from bioflight.analysis.flight.fafb import fafb_checks, fafb_study, reductions
+    fb = fafb_study()
+    red = reductions(fb)
+    print(f"FAFB on the lateral model: K_i M B = {fb.k:.4g}; actuator impulse: peak -{red['impulse']['Mp']:.1f} %, "
+          f"norm -{red['impulse']['e2']:.1f} %; gust: peak -{red['gust']['Mp']:.1f} %, norm -{red['gust']['e2']:.1f} %")
+    checks = roll_checks(st) + lateral_checks(lat) + fafb_checks(fb)
     for c in checks:
         print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")
     return 0 if all(c.passed for c in checks) else 1
@@ -221,8 +231,8 @@ def _parser():
                                           "(KiCad's Update PCB from Schematic, for edits that need no layout)")
     p.add_argument("--board", choices=("ocellar", "accel"), default="ocellar")
     _accel_parser(sub)
-    sub.add_parser("flight", help="the flight-control models of ch. 4 (today: the 1-DOF roll loop), with their "
-                                  "checks")
+    sub.add_parser("flight", help="the flight-control models of ch. 4 (today: the 1-DOF roll loop and the 2-DOF "
+                                  "lateral model), with their checks")
     p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
     p.add_argument("netlist", type=Path)
     p.add_argument("--analysis", default="op", help="ngspice analysis command, default 'op'")

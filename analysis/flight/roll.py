@@ -12,7 +12,7 @@ import numpy as np
 from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_text
 from bioflight.models.flight import roll
 
-__all__ = ["OMEGA", "AGREE", "RollStudy", "roll_study", "roll_checks"]
+__all__ = ["OMEGA", "AGREE", "RollStudy", "match_poles", "roll_study", "roll_checks"]
 
 #: the issue's band and agreement for two routes to one transfer function
 OMEGA = np.logspace(-2, 3, 500)
@@ -36,7 +36,7 @@ class RollStudy:
     disk: tuple                  # disk margin alpha, its gain margin (dB), phase margin (deg)
 
 
-def _match_poles(a, b):
+def match_poles(a, b):
     """Largest |a_i - b_j| / |b_j| over a pairing of two pole sets by nearest neighbour."""
     b = list(b)
     worst = 0.0
@@ -71,7 +71,7 @@ def roll_checks(st):
                             "K3 (K1 + K2 s)), largest over 0.01-1000 rad/s"),
            bound_check("flight.roll.T_two_ways", "(4.58)", st.t_err, AGREE, "relative", stage=stage,
                        note="T the same way, against K1 K3 / (s^2 G_A^-1 + K3 (K1 + K2 s))"),
-           bound_check("flight.roll.poles_two_ways", "(4.57)", _match_poles(st.poles_ss, st.poles_poly), AGREE,
+           bound_check("flight.roll.poles_two_ways", "(4.57)", match_poles(st.poles_ss, st.poles_poly), AGREE,
                        "relative", stage=stage,
                        note="eigenvalues of the interconnected loop against the roots of s^2 d_A + K3 (K1 + K2 s) "
                             "n_A: " + ", ".join(f"{p:.3g}" for p in sorted(st.poles_poly, key=lambda z: z.real))),

@@ -27,6 +27,8 @@ from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.devices.isl28208 import params as opamp_params
 from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
+from bioflight.analysis.flight.fafb import fafb_checks, fafb_study
+from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
 from bioflight.analysis.flight.roll import roll_checks, roll_study
 from bioflight.analysis.report.accel import sections as accel_sections
 from bioflight.analysis.report.flight import sections as flight_sections
@@ -113,9 +115,15 @@ def _build(args, out):
     def flight(v, ctx):
         study = roll_study()
         checks = roll_checks(study)
-        v.checks += checks
+        lat = lateral_study()
+        lat_checks = lateral_checks(lat)
+        fb = fafb_study()
+        fb_checks = fafb_checks(fb)
+        v.checks += checks + lat_checks + fb_checks
         found["flight"] = (study, checks)
-    extra.append(("flight control: the 1-DOF roll loop (ch. 4.2.2.1)", flight))
+        found["lateral"] = (lat, lat_checks)
+        found["fafb"] = (fb, fb_checks)
+    extra.append(("flight control: the 1-DOF roll loop and the 2-DOF lateral model (ch. 4.2.2)", flight))
     with ThreadPoolExecutor(max_workers=1) as pool:
         board_files = None if what_if else pool.submit(kicad_outputs.outputs, PROJECT, render=not args.no_render,
                                                        checks=False)
@@ -195,6 +203,10 @@ def _sections(doc, v, files, sens, found):
         doc.part("Part III. Flight control (ch. 4)")
         doc.add("The 1-DOF roll loop (4.54)-(4.60): S_i, T, poles and margins", flight_sections.roll_section(
             *found["flight"]), "flight-roll")
+        doc.add("The 2-DOF lateral model (4.61)-(4.63), table 4.3: eigenvalues", flight_sections.lateral_section(
+            *found["lateral"]), "flight-lateral")
+        doc.add("Force feedback and force-adaptive feedback (4.34)-(4.41), tables 4.4 and 4.5",
+                flight_sections.fafb_section(*found["fafb"]), "flight-fafb")
     doc.part("")
     timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
     if "accel" in found:

@@ -9,7 +9,7 @@ from bioflight.analysis.flight.roll import AGREE, OMEGA
 from bioflight.analysis.report.html import checks_table, esc, figure_html
 from bioflight.models.flight import roll
 
-__all__ = ["roll_section"]
+__all__ = ["roll_section", "lateral_section", "fafb_section"]
 
 
 def _poly(c):
@@ -47,4 +47,46 @@ poles): it goes unstable if its gain falls below {gm:.3g} times the nominal (at 
 margin of {20 * math.log10(1 / gm):.1f} dB. The balanced disk margin is alpha = {alpha:.3g}: any simultaneous gain
 change within +-{dgm:.2g} dB and phase change within +-{dpm:.1f} deg keeps the loop stable.</p>
 {figure_html(plots.roll_poles(st), "roll poles", "open-loop poles of G_A and the closed loop's, by both routes")}
+{checks_table(checks)}"""
+
+
+def lateral_section(st, checks):
+    from bioflight.models.flight import lateral as lat
+    rows = "".join(f"<tr><td class=l>{esc(k)}</td><td>{v:g}</td><td>{crb:.2g}</td><td class=l>{esc(u)}</td></tr>"
+                   for k, (v, crb, u) in lat.TABLE_4_3.items())
+
+    def listing(poles):
+        return ", ".join(f"{p.real:.3g}{p.imag:+.3g}j" if abs(p.imag) > 1e-9 else f"{p.real:.3g}"
+                         for p in sorted(poles, key=lambda z: (z.real, z.imag)))
+    return f"""<p>The reduced-order lateral model (4.61)-(4.63) (<code>models/flight/lateral.py</code>): x = (v, p, phi),
+xdot = A x + B u + G d with table 4.3's parameters and g = {lat.GRAVITY:g} m/s^2. Its G is taken as the negative of A's
+aerodynamic block, as the text says it assumes (the printed +L_p is the other sign; L_R's unit is rad/s^2/LSB, not
+the table's m/s^2/LSB: <a href="#why-lateral-g-sign">why</a>).</p>
+<table><tr><th class=l>parameter</th><th>value</th><th>Cramer-Rao bound</th><th class=l>unit as printed</th></tr>
+{rows}</table>
+<p>Open loop: eigenvalues {esc(listing(st.open_poly))} -- unstable, as the text says (two in the right half
+plane). With the attitude law (4.56) closed around p and phi: {esc(listing(st.closed_poly))}. Each set is computed
+twice, as eigenvalues (LAPACK, python-control's interconnection for the closed loop) and as the roots of the
+characteristic polynomial written from the matrix entries. L_R is {st.l_r_db:.1f} dB; the peak of the 1-DOF fit's
+|G_A| is {st.ga_peak_db:.1f} dB at {st.ga_peak_w:.3g} rad/s, the "alignment" the text points to.</p>
+{checks_table(checks)}
+"""
+
+
+def fafb_section(st, checks):
+    from bioflight.analysis.flight.fafb import GUST_S, T_END, reductions
+    red = reductions(st)
+    return f"""<p>Static force feedback (4.34) and force-adaptive feedback (4.40) with K_i = pinv(M B) (4.41) inside the
+attitude law, on the lateral model (<code>models/flight/fafb.py</code>). The accelerometers read M xdot, which depends
+on the command itself, so the inner loop is algebraic; solved, (1 + k) u = (1 + c k) u_r - K_i M (A x + B d_i + G d)
+with k = K_i M B = {st.k:.6g} and c = 1 for FAFB, 0 for static feedback. Each closed loop is built from that solution
+and again by python-control's <code>feedback</code> (which inverts the loop's I + D1 D2 itself); they agree.</p>
+<p>What the solution says: FAFB removes at once {100 * (1 - 1 / (1 + st.k)):.0f} % of an actuator disturbance and
+passes the command; static feedback removes the same share of the disturbance but cuts the command by as much
+(the "less responsive" loop of (4.35)). After a unit actuator impulse the model's roll peak falls by
+{red['impulse']['Mp']:.1f} % and its 2-norm by {red['impulse']['e2']:.1f} % (flights, table 4.4: 54 % and 48 %).
+After a {GUST_S:g} s, 1 m/s lateral gust the lateral position's peak falls by {red['gust']['Mp']:.1f} % and its norm
+({T_END:g} s) by {red['gust']['e2']:.1f} % (flights, table 4.5: 81 % and 82 %): with no position loop the vehicle
+moves with the air whatever the inner loop does. <a href="#why-gust-rejection">Why the flights' gust numbers cannot come
+from this loop, and what they would need</a>.</p>
 {checks_table(checks)}"""

@@ -1,0 +1,118 @@
+"""Static force feedback and FAFB on the 2-DOF lateral model (issue 11, item 3): the two routes to
+each closed loop, the algebraic loop's prediction (FAFB with K_i M B = 1 halves an actuator
+disturbance at once and passes the command; static feedback halves both), the actuator-impulse
+and gust responses beside tables 4.4 and 4.5, and where the model and the flights part."""
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_text
+from bioflight.models.flight import fafb
+from bioflight.models.flight import lateral as lat
+from bioflight.models.flight.lateral import M
+
+__all__ = ["FafbStudy", "fafb_study", "fafb_checks", "T_END", "GUST_S", "REDUCTION_BAND", "TABLE_4_4", "TABLE_4_5"]
+
+T_END = 10.0
+#: the gust: a 1 m/s lateral wind d_v for this long (the flights' source blew 15 m/s at 0.5 m; a
+#: linear model's reductions do not depend on the size)
+GUST_S = 0.5
+#: the algebraic prediction is for the instant of the disturbance; the loop's poles move with FAFB,
+#: so the peak and the norm are allowed 10 percentage points about it
+REDUCTION_BAND = 10.0
+#: the flights' reductions (per cent): table 4.4 actuator impulse, table 4.5 gust
+TABLE_4_4 = {"Mp": 54.0, "e2": 48.0}
+TABLE_4_5 = {"Mp": 81.0, "e2": 82.0}
+ROUTES_AGREE = 1e-6
+
+
+@dataclass
+class FafbStudy:
+    model: object
+    k: float                       # K_i M B
+    route_err: dict                # mode -> largest relative difference of the two routes
+    t: np.ndarray
+    impulse: dict                  # mode -> phi(t) for a unit d_i impulse
+    gust: dict                     # mode -> y(t) for the d_v pulse
+    p0: dict                       # mode -> p just after the d_i impulse (B's p entry of the closed loop)
+    command: dict                  # mode -> the p-dot a phi_r step makes at once
+
+
+def _metrics(x, t):
+    return float(np.max(np.abs(x))), float(np.sqrt(np.trapezoid(x ** 2, t)))
+
+
+def fafb_study(model=None, routes=None):
+    """``routes`` replaces (closed_loop, closed_loop_by_feedback) (tests)."""
+    model = model or lat.lateral()
+    first, second = routes or (fafb.closed_loop, fafb.closed_loop_by_feedback)
+    k = float((fafb.gain(model) @ M @ model.B).item())
+    t = np.linspace(0.0, T_END, 5001)
+    w = np.logspace(-2, 3, 300)
+    err, imp, gust, p0, cmd = {}, {}, {}, {}, {}
+    for mode in fafb.MODES:
+        a, b = first(model, mode), second(model, mode)
+        ha, hb = a(1j * w), b(1j * w)
+        err[mode] = float(np.max(np.abs(ha - hb)) / np.max(np.abs(hb)))
+        imp[mode] = np.squeeze(ct.impulse_response(a, t, input=1).outputs)[2]
+        u = np.zeros((4, len(t)))
+        u[2] = np.where(t < GUST_S, 1.0, 0.0)
+        gust[mode] = ct.forced_response(a, t, u).outputs[3]
+        p0[mode] = float(a.B[1, 1])
+        cmd[mode] = float(a.B[1, 0])
+    return FafbStudy(model, k, err, t, imp, gust, p0, cmd)
+
+
+def reductions(st):
+    """Per cent reductions of FAFB against the nominal loop: {'impulse': {Mp, e2}, 'gust': {Mp, e2}}."""
+    out = {}
+    for name, runs in (("impulse", st.impulse), ("gust", st.gust)):
+        nom, fa = _metrics(runs["nominal"], st.t), _metrics(runs["fafb"], st.t)
+        out[name] = {"Mp": 100 * (1 - fa[0] / nom[0]), "e2": 100 * (1 - fa[1] / nom[1])}
+    return out
+
+
+def fafb_checks(st):
+    stage = "flight: force feedback"
+    out = [bound_check(f"flight.fafb.{mode}.two_ways", "(4.40), (4.41)", err, ROUTES_AGREE, "relative", stage=stage,
+                       note="the closed loop from the algebraic loop's solution against python-control's feedback "
+                            "closing the inner and the attitude loops, every channel over 0.01-1000 rad/s")
+           for mode, err in st.route_err.items()]
+    left = 1.0 / (1.0 + st.k)
+    out.append(absolute_check("flight.fafb.instant_fraction", "(4.40)", st.p0["fafb"] / st.p0["nominal"], left, 1e-9,
+                              "of nominal", stage=stage,
+                              note=f"roll rate just after an actuator impulse, FAFB over nominal; expected 1/(1 + K_i M B) "
+                                   f"with K_i M B = {st.k:.6g}: the algebraic loop removes half at once"))
+    out.append(absolute_check("flight.fafb.command_passes", "(4.37)-(4.39)", st.command["fafb"] / st.command["nominal"],
+                              1.0, 1e-9, "of nominal", stage=stage,
+                              note="the roll acceleration a phi_r step makes at once, FAFB over nominal: the "
+                                   "feedforward passes the command"))
+    out.append(absolute_check("flight.fafb.static_slows_command", "(4.35)", st.command["static"] / st.command["nominal"],
+                              left, 1e-9, "of nominal", stage=stage,
+                              **versus_text("force feedback alone diminishes the desired acceleration response",
+                                            agreement="agrees"),
+                              note="the same for static force feedback (4.34): the command is cut by 1/(1 + K_i M B)"))
+    red = reductions(st)
+    expected = 100 * (1 - left)
+    for key, text in TABLE_4_4.items():
+        out.append(absolute_check(f"flight.fafb.table_4_4.{key}", "table 4.4", red["impulse"][key], expected,
+                                  REDUCTION_BAND, "% reduction", stage=stage,
+                                  **versus_text(text, measured=red["impulse"][key], absolute=5.0),
+                                  note=f"roll after a unit actuator impulse, {'peak' if key == 'Mp' else '2-norm (4.64)'}"
+                                       f" over {T_END:g} s, FAFB against nominal; expected the algebraic loop's "
+                                       f"{expected:.0f} %"))
+    for mode, y in st.gust.items():
+        out.append(absolute_check(f"flight.fafb.gust_drift.{mode}", "(4.62)", float(y[-1]), GUST_S * 1.0, 0.01 * GUST_S,
+                                  "m", stage=stage,
+                                  note=f"lateral position {T_END:g} s after a {GUST_S:g} s, 1 m/s gust: with no position "
+                                       "loop the vehicle moves with the air, by the gust's integral, whatever the "
+                                       "inner loop"))
+    for key, text in TABLE_4_5.items():
+        out.append(bound_check(f"flight.fafb.table_4_5.{key}", "table 4.5", red["gust"][key], expected, "% reduction",
+                               stage=stage,
+                               **versus_text(text, measured=red["gust"][key], absolute=5.0, explained_by="gust-rejection"),
+                               note=f"lateral position after the gust, {'peak' if key == 'Mp' else '2-norm'} over "
+                                    f"{T_END:g} s, FAFB against nominal; bound: the algebraic loop's {expected:.0f} %"))
+    return out

@@ -1,0 +1,84 @@
+"""Force feedback and FAFB on the lateral model: the two routes to each closed loop agree, the
+algebraic loop's prediction holds (half of an actuator disturbance removed at once, the command
+passed, static feedback cutting it), table 4.4 is reproduced and table 4.5 is not (and says so) --
+and every check fails on a broken input."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from bioflight.analysis.flight import fafb as study
+from bioflight.models.flight import fafb
+from bioflight.models.flight import lateral as lat
+
+
+def _verdicts(st):
+    return {c.name: c.passed for c in study.fafb_checks(st)}
+
+
+@pytest.fixture(scope="module")
+def honest():
+    return study.fafb_study()
+
+
+def test_every_check_passes_and_only_the_gust_differs(honest):
+    found = study.fafb_checks(honest)
+    assert all(c.passed for c in found), [c.name for c in found if not c.passed]
+    differs = {c.name: c.explained_by for c in found if c.agreement == "differs"}
+    assert set(differs) == {"flight.fafb.table_4_5.Mp", "flight.fafb.table_4_5.e2"}
+    assert all(v == "docs/inconsistencies.md#gust-rejection" for v in differs.values())
+    assert {c.name for c in found if c.agreement == "agrees"} >= {"flight.fafb.table_4_4.Mp", "flight.fafb.table_4_4.e2"}
+
+
+def test_k_is_one_and_the_fraction_is_half(honest):
+    assert honest.k == pytest.approx(1.0, abs=1e-12)
+    assert fafb.disturbance_fraction(honest.model) == pytest.approx(0.5)
+    assert fafb.disturbance_fraction(honest.model, "nominal") == 1.0
+
+
+def test_a_second_route_with_another_gain_fails():
+    def wrong(model, mode):
+        return fafb.closed_loop_by_feedback(model, mode, ki=None if mode == "nominal" else 1.5 * fafb.gain(model))
+    v = _verdicts(study.fafb_study(routes=(fafb.closed_loop, wrong)))
+    assert not v["flight.fafb.fafb.two_ways"] and not v["flight.fafb.static.two_ways"]
+    assert v["flight.fafb.nominal.two_ways"]
+
+
+def test_a_stronger_inner_loop_removes_more_and_fails_the_half(honest):
+    """With K_i twice (4.41)'s, k = 2: a third is left at once, not half; the check on the algebraic
+    prediction compares with the design's k, so a board built with the wrong gain fails it."""
+    def double(model, mode):
+        return fafb.closed_loop(model, mode, ki=2 * fafb.gain(model))
+    strong = study.fafb_study(routes=(double, double))
+    assert strong.p0["fafb"] / strong.p0["nominal"] == pytest.approx(1 / 3)
+    assert not _verdicts(strong)["flight.fafb.instant_fraction"]
+
+
+def test_a_vehicle_that_held_its_position_would_fail_the_drift_check(honest):
+    held = dataclasses.replace(honest, gust={k: np.zeros_like(v) + 0.1 for k, v in honest.gust.items()})
+    v = _verdicts(held)
+    assert not v["flight.fafb.gust_drift.fafb"]
+
+
+def test_an_inner_loop_gain_of_minus_one_is_refused():
+    """k = -1 makes the algebraic loop unsolvable: python-control says so rather than simulate."""
+    model = lat.lateral()
+    with pytest.raises(ValueError, match="singular"):
+        fafb.closed_loop_by_feedback(model, "fafb", ki=-fafb.gain(model))
+
+
+def test_impulse_reductions_outside_the_band_fail(honest):
+    weaker = dataclasses.replace(honest, impulse={**honest.impulse, "fafb": 0.9 * honest.impulse["nominal"]})
+    v = _verdicts(weaker)
+    assert not v["flight.fafb.table_4_4.Mp"] and not v["flight.fafb.table_4_4.e2"]
+
+
+def test_the_report_section_lists_every_check(honest, tmp_path):
+    from bioflight.analysis.report.document import Document
+    from bioflight.analysis.report.flight.sections import fafb_section
+    checks = study.fafb_checks(honest)
+    doc = Document("flight", checks, {"control": "x"})
+    doc.add("fafb", fafb_section(honest, checks))
+    html = doc.write(tmp_path / "r")[0].read_text()
+    assert all(c.name in html for c in checks) and "gust-rejection" in html

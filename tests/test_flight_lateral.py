@@ -1,0 +1,73 @@
+"""The 2-DOF lateral model (4.61)-(4.63): eigenvalues two ways, the open loop unstable as the
+text says, the disturbance matrix the negative of A's aerodynamic block, L_R beside G_A's peak --
+and each check failing on a broken input."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from bioflight.analysis.flight import lateral as study
+from bioflight.models.flight import lateral as lat
+from bioflight.models.flight import roll
+
+
+def _verdicts(st):
+    return {c.name: c.passed for c in study.lateral_checks(st)}
+
+
+@pytest.fixture(scope="module")
+def honest():
+    return study.lateral_study()
+
+
+def test_every_check_passes_and_the_g_sign_is_recorded_as_a_difference(honest):
+    found = study.lateral_checks(honest)
+    assert all(c.passed for c in found), [c.name for c in found if not c.passed]
+    differs = {c.name: c.explained_by for c in found if c.agreement == "differs"}
+    assert differs == {"flight.lateral.G_is_minus_A": "docs/inconsistencies.md#lateral-g-sign"}
+
+
+def test_eigenvalues_are_the_reading_notes(honest):
+    for got, want in ((honest.open_poly, [-2.80, 2.09 + 2.11j, 2.09 - 2.11j]),
+                      (honest.closed_poly, [-1.47, -6.35 + 2.60j, -6.35 - 2.60j])):
+        for w in want:
+            assert min(abs(g - w) for g in got) <= 0.005 * abs(w) + 0.006
+
+
+def test_characteristic_polynomial_of_a_known_matrix():
+    a = np.array([[1.0, 2.0, 0.0], [0.0, 3.0, 1.0], [1.0, 0.0, -2.0]])
+    assert np.allclose(lat.characteristic_polynomial(a), np.poly(a))
+
+
+def test_a_loop_with_another_gain_fails_the_closed_loop_route(honest):
+    other = lat.closed_loop(honest.model, k3=roll.K3 * 1.05)
+    v = _verdicts(study.lateral_study(loop=other))
+    assert not v["flight.lateral.closed_eigs_two_ways"] and v["flight.lateral.open_eigs_two_ways"]
+
+
+def test_the_printed_g_fails_the_relationship_check():
+    v = _verdicts(study.lateral_study(model=lat.lateral(g_sign=lat.G_SIGN_AS_PRINTED)))
+    assert not v["flight.lateral.G_is_minus_A"]
+
+
+def test_a_tenfold_l_r_no_longer_aligns_with_g_a(honest):
+    big = lat.lateral({"L_R": 10 * lat.TABLE_4_3["L_R"][0]})
+    v = _verdicts(study.lateral_study(model=big))
+    assert not v["flight.lateral.L_R_vs_G_A_peak"]
+
+
+def test_an_eigenvalue_count_that_disagrees_with_routh_fails(honest):
+    wrong = dataclasses.replace(honest, open_eig=-np.abs(honest.open_eig.real) + 1j * honest.open_eig.imag)
+    v = _verdicts(wrong)
+    assert not v["flight.lateral.open_loop_rhp"] and not v["flight.lateral.open_eigs_two_ways"]
+
+
+def test_the_report_section_shows_the_table_and_every_check(honest, tmp_path):
+    from bioflight.analysis.report.document import Document
+    from bioflight.analysis.report.flight.sections import lateral_section
+    checks = study.lateral_checks(honest)
+    doc = Document("flight", checks, {"control": "x"})
+    doc.add("lateral", lateral_section(honest, checks))
+    html = doc.write(tmp_path / "r")[0].read_text()
+    assert all(c.name in html for c in checks) and "Y_v" in html and "L_R" in html
