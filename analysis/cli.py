@@ -122,12 +122,16 @@ def _flight(args):
     print("2-DOF lateral model (4.61)-(4.63):")
     print("  open loop:   " + ", ".join(f"{p:.4g}" for p in sorted(lat.open_poly, key=lambda z: z.real)))
     print("  closed loop: " + ", ".join(f"{p:.4g}" for p in sorted(lat.closed_poly, key=lambda z: z.real)))
-    from bioflight.analysis.flight.fafb import fafb_checks, fafb_study, reductions
+    from bioflight.analysis.flight.fafb import delay_checks, delay_study, fafb_checks, fafb_study, reductions
     fb = fafb_study()
+    delays = delay_study(fb.model)
+    print("FAFB: largest stable gain gamma, delay (ms): no filter / with the 50 Hz pole: "
+          + "; ".join(f"{1000 * tau:.0f}: {delays[(tau, False)]:.4g} / {delays[(tau, True)]:.4g}"
+                      for tau in sorted({t for t, _ in delays})))
     red = reductions(fb)
     print(f"FAFB on the lateral model: K_i M B = {fb.k:.4g}; actuator impulse: peak -{red['impulse']['Mp']:.1f} %, "
           f"norm -{red['impulse']['e2']:.1f} %; gust: peak -{red['gust']['Mp']:.1f} %, norm -{red['gust']['e2']:.1f} %")
-    checks = roll_checks(st) + lateral_checks(lat) + fafb_checks(fb)
+    checks = roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
     for c in checks:
         print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")
     return 0 if all(c.passed for c in checks) else 1

@@ -82,3 +82,24 @@ def test_the_report_section_lists_every_check(honest, tmp_path):
     doc.add("fafb", fafb_section(honest, checks))
     html = doc.write(tmp_path / "r")[0].read_text()
     assert all(c.name in html for c in checks) and "gust-rejection" in html
+
+
+def test_delay_puts_the_boundary_at_the_design_gain(honest):
+    boundary = study.delay_study(honest.model)
+    assert all(c.passed for c in study.delay_checks(boundary, honest.k))
+    # the sensors' pole lowers the high-frequency loop gain: the boundary moves above 1, less for longer delays
+    filtered = [boundary[(tau, True)] for tau in study.DELAYS_S]
+    assert all(g > 1.05 for g in filtered) and filtered == sorted(filtered, reverse=True)
+
+
+def test_delay_checks_fail_on_a_wrong_boundary(honest):
+    boundary = study.delay_study(honest.model)
+    wrong = {**boundary, (0.016, False): 0.8, (0.0, False): 2.0}
+    v = {c.name: c.passed for c in study.delay_checks(wrong, honest.k)}
+    assert not v["flight.fafb.delay_boundary_16ms"] and not v["flight.fafb.no_delay_gain"]
+    assert v["flight.fafb.delay_boundary_12ms"]
+
+
+def test_a_delayed_loop_above_the_boundary_is_unstable(honest):
+    assert fafb.unstable(fafb.closed_loop_delayed(honest.model, 1.1, 0.016))
+    assert not fafb.unstable(fafb.closed_loop_delayed(honest.model, 0.9, 0.016))

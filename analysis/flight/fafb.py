@@ -13,7 +13,8 @@ from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
 from bioflight.models.flight.lateral import M
 
-__all__ = ["FafbStudy", "fafb_study", "fafb_checks", "T_END", "GUST_S", "REDUCTION_BAND", "TABLE_4_4", "TABLE_4_5"]
+__all__ = ["FafbStudy", "fafb_study", "fafb_checks", "reductions", "T_END", "GUST_S", "REDUCTION_BAND", "TABLE_4_4",
+           "TABLE_4_5", "DELAYS_S", "FILTER_HZ", "largest_stable_gain", "delay_study", "delay_checks"]
 
 T_END = 10.0
 #: the gust: a 1 m/s lateral wind d_v for this long (the flights' source blew 15 m/s at 0.5 m; a
@@ -38,6 +39,7 @@ class FafbStudy:
     gust: dict                     # mode -> y(t) for the d_v pulse
     p0: dict                       # mode -> p just after the d_i impulse (B's p entry of the closed loop)
     command: dict                  # mode -> the p-dot a phi_r step makes at once
+    delays: dict = None            # (tau, filtered) -> largest stable gamma (delay_study), when computed
 
 
 def _metrics(x, t):
@@ -115,4 +117,50 @@ def fafb_checks(st):
                                **versus_text(text, measured=red["gust"][key], absolute=5.0, explained_by="gust-rejection"),
                                note=f"lateral position after the gust, {'peak' if key == 'Mp' else '2-norm'} over "
                                     f"{T_END:g} s, FAFB against nominal; bound: the algebraic loop's {expected:.0f} %"))
+    return out
+
+
+#: the loop delays of ch. 4.2.2.2 (12-20 ms) and the sensors' filter (the ADXL335 boards' 50 Hz)
+DELAYS_S = (0.012, 0.016, 0.020)
+FILTER_HZ = 50.0
+GAMMA_MAX = 3.0
+
+
+def largest_stable_gain(model, tau, filter_hz=None, hi=GAMMA_MAX, steps=24):
+    """The FAFB gain gamma at which the loop goes unstable (bisection on [0, hi]); hi when it is
+    stable all the way."""
+    if not fafb.unstable(fafb.closed_loop_delayed(model, hi, tau, filter_hz=filter_hz)):
+        return hi
+    lo = 0.0
+    for _ in range(steps):
+        mid = (lo + hi) / 2
+        if fafb.unstable(fafb.closed_loop_delayed(model, mid, tau, filter_hz=filter_hz)):
+            hi = mid
+        else:
+            lo = mid
+    return (lo + hi) / 2
+
+
+def delay_study(model=None):
+    """{(tau, filtered): largest stable gamma} for tau = 0 and the loop delays, with and without the
+    sensors' 50 Hz pole in the accelerometer path."""
+    model = model or lat.lateral()
+    return {(tau, f): largest_stable_gain(model, tau, FILTER_HZ if f else None)
+            for tau in (0.0,) + DELAYS_S for f in (False, True)}
+
+
+def delay_checks(boundary, k):
+    """Without the filter the delayed inner loop is all-pass at high frequency: its loop gain there is
+    gamma k, so it is stable for gamma k < 1 whatever the delay (and FAFB's design gamma = 1 sits on
+    the boundary); with no delay the loop is algebraic and stable for every gamma of the sweep."""
+    stage = "flight: force feedback"
+    out = [bound_check("flight.fafb.no_delay_gain", "(4.40)", GAMMA_MAX - boundary[(0.0, False)], 0.0, "gamma",
+                       stage=stage, note=f"without delay the loop stays stable up to gamma = {GAMMA_MAX:g} (the end of "
+                                         "the sweep): the algebraic loop is solved exactly")]
+    for tau in DELAYS_S:
+        out.append(absolute_check(f"flight.fafb.delay_boundary_{1000 * tau:.0f}ms", "(4.40), ch. 4.2.2.2",
+                                  boundary[(tau, False)], 1.0 / k, 1e-3, "gamma", stage=stage,
+                                  note=f"largest stable FAFB gain with {1000 * tau:.0f} ms in the accelerometer path "
+                                       "(Pade, all-pass); expected 1/(K_i M B): the inner loop's gain at high "
+                                       "frequency, where the delay turns its phase round"))
     return out

@@ -27,7 +27,7 @@ from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.devices.isl28208 import params as opamp_params
 from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
-from bioflight.analysis.flight.fafb import fafb_checks, fafb_study
+from bioflight.analysis.flight.fafb import delay_checks, delay_study, fafb_checks, fafb_study
 from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
 from bioflight.analysis.flight.roll import roll_checks, roll_study
 from bioflight.analysis.report.accel import sections as accel_sections
@@ -118,7 +118,8 @@ def _build(args, out):
         lat = lateral_study()
         lat_checks = lateral_checks(lat)
         fb = fafb_study()
-        fb_checks = fafb_checks(fb)
+        fb.delays = delay_study(fb.model)
+        fb_checks = fafb_checks(fb) + delay_checks(fb.delays, fb.k)
         v.checks += checks + lat_checks + fb_checks
         found["flight"] = (study, checks)
         found["lateral"] = (lat, lat_checks)

@@ -25,7 +25,8 @@ import numpy as np
 from bioflight.models.flight import roll
 from bioflight.models.flight.lateral import M
 
-__all__ = ["MODES", "gain", "closed_loop", "closed_loop_by_feedback", "disturbance_fraction"]
+__all__ = ["MODES", "gain", "closed_loop", "closed_loop_by_feedback", "disturbance_fraction", "closed_loop_delayed",
+           "unstable"]
 
 #: mode -> c, and whether K_i is on
 MODES = {"nominal": (0.0, False), "static": (0.0, True), "fafb": (1.0, True)}
@@ -102,3 +103,34 @@ def disturbance_fraction(model, mode="fafb", ki=None):
     ki = gain(model) if ki is None else np.atleast_2d(ki)
     k = (ki @ M @ model.B).item()
     return 1.0 / (1.0 + k)
+
+
+def closed_loop_delayed(model, gamma, tau, order=6, filter_hz=None, k1=roll.K1, k2=roll.K2, k3=roll.K3):
+    """FAFB with gain gamma (u = u_r - gamma K_i (M xdot - M B u_r)) and the accelerometer path
+    delayed by tau (a Pade approximation of ``order``: all-pass, so its gain is 1 at every
+    frequency), optionally low-passed by one pole at ``filter_hz`` (the sensors' own filter).
+    The feedforward M B u_r is not delayed (the command is known in the same loop iteration)."""
+    a4, b4, g4 = _augmented(model)
+    mm = np.hstack([M, np.zeros((2, 1))])
+    bb = np.hstack([b4, b4, g4])
+    plant = ct.ss(a4, bb, np.vstack([np.eye(4), mm @ a4]), np.vstack([np.zeros((4, 4)), mm @ bb]))
+    ki = gain(model)
+    k = (ki @ M @ model.B).item()
+    path = ct.ss(ct.tf(*ct.pade(tau, order))) if tau > 0 else ct.ss(np.zeros((0, 0)), np.zeros((0, 1)),
+                                                                     np.zeros((1, 0)), [[1.0]])
+    if filter_hz:
+        wf = 2 * np.pi * filter_hz
+        path = ct.series(path, ct.ss(ct.tf([wf], [1.0, wf])))
+    krow = gamma * np.hstack([np.zeros(4), ki[0]])[None, :]
+    first = np.array([[1.0], [0.0], [0.0], [0.0]])
+    inner_fb = ct.ss(path.A, path.B @ krow, first @ path.C, first @ path.D @ krow)
+    inner = ct.feedback(plant, inner_fb, sign=-1)
+    kr, ky = _outer(k1, k2, k3)
+    outer_fb = np.zeros((4, 6))
+    outer_fb[0, :4] = (1 + gamma * k) * ky[0]
+    return ct.feedback(inner, outer_fb, sign=-1)
+
+
+def unstable(system, tol=1e-6):
+    """True when a pole lies right of tol (the position integrator's pole at 0 is not unstable)."""
+    return bool(np.any(np.real(ct.poles(system)) > tol))

@@ -47,7 +47,30 @@ poles): it goes unstable if its gain falls below {gm:.3g} times the nominal (at 
 margin of {20 * math.log10(1 / gm):.1f} dB. The balanced disk margin is alpha = {alpha:.3g}: any simultaneous gain
 change within +-{dgm:.2g} dB and phase change within +-{dpm:.1f} deg keeps the loop stable.</p>
 {figure_html(plots.roll_poles(st), "roll poles", "open-loop poles of G_A and the closed loop's, by both routes")}
+{_delay_html(st)}
 {checks_table(checks)}"""
+
+
+def _delay_html(st):
+    """The gain-delay boundary, when the study carries it (``st.delays``: {(tau, filtered): gamma})."""
+    from bioflight.analysis.flight.fafb import DELAYS_S, FILTER_HZ
+    delays = getattr(st, "delays", None)
+    if not delays:
+        return ""
+    cells = "".join(f"<tr><td>{1000 * tau:.0f} ms</td><td>{delays[(tau, False)]:.4g}</td><td>{delays[(tau, True)]:.4g}"
+                    "</td></tr>" for tau in (0.0,) + DELAYS_S)
+    return f"""<h3>Beyond the dissertation: FAFB's gain against the loop delay</h3>
+<p>u = u_r - gamma K_i (M xdot - M B u_r), the accelerometer path delayed by the loop's 12-20 ms (a Pade
+approximation, all-pass) and, in the second column, low-passed by the sensors' own {FILTER_HZ:g} Hz pole. The largest
+gamma that keeps the loop stable (bisection; the sweep ends at 3):</p>
+<table><tr><th>delay</th><th>largest stable gamma, no filter</th><th>with the {FILTER_HZ:g} Hz pole</th></tr>{cells}
+</table>
+<p>Without delay the inner loop is algebraic and solved exactly: any gain of the sweep is stable. With any delay the
+accelerometers see the command B u one delay late, so at high frequency the inner loop's gain is gamma K_i M B =
+gamma and its phase turns round: it is stable only for gamma < 1/(K_i M B) = 1, and (4.41)'s design gain gamma = 1
+sits on that boundary. What keeps a real vehicle stable is the sensors' and the actuators' roll-off: with the
+{FILTER_HZ:g} Hz pole alone the boundary moves up only to the table's second column, so the design gain has little
+margin left in gamma and a loop slower than about 20 ms loses it.</p>"""
 
 
 def lateral_section(st, checks):
