@@ -34,7 +34,7 @@ from bioflight.analysis.accel.board_mc import predicted_p99  # noqa: E402
 from bioflight.analysis.accel.board_geometry import PROJECT, board_chip, pod_chip, read_pcb_chips  # noqa: E402
 from bioflight.analysis.accel.board_design import ARRANGEMENTS  # noqa: E402
 from bioflight.analysis.accel.estimator_network import network_design  # noqa: E402
-from bioflight.analysis.kicad.sexpr import parse_sexpr  # noqa: E402
+from bioflight.analysis.kicad.sexpr import balanced, parse_sexpr  # noqa: E402
 from bioflight.analysis.tools.notation import format_kicad_value  # noqa: E402
 
 OUT = PROJECT.directory
@@ -76,28 +76,16 @@ def mm(v):
 
 # --- symbol definitions ---------------------------------------------------------------------
 
-def _balanced(text, start):
-    depth = 0
-    for i in range(start, len(text)):
-        if text[i] == "(":
-            depth += 1
-        elif text[i] == ")":
-            depth -= 1
-            if depth == 0:
-                return text[start:i + 1]
-    raise ValueError("unbalanced")
-
-
 def stock_symbol(lib, name):
     text = (STOCK / f"{lib}.kicad_sym").read_text()
     start = text.index(f'\t(symbol "{name}"\n') + 1
-    return _balanced(text, start)
+    return balanced(text, start)
 
 
 def project_symbols():
     """The project library's text: ISL28208 (as on the ocellar board), ADXL335, MCP1700."""
     ocellar = (ROOT / "hardware" / "ocellar_pcb" / "ocellar.kicad_sym").read_text()
-    isl = _balanced(ocellar, ocellar.index('\t(symbol "ISL28208"') + 1)
+    isl = balanced(ocellar, ocellar.index('\t(symbol "ISL28208"') + 1)
     ldo = stock_symbol("Regulator_Linear", "MCP1700x-300xxTT").replace('(symbol "MCP1700x-300xxTT',
                                                                         '(symbol "MCP1700-3002E')
     sim = "".join(f'\t\t(property {q(k)} {q(v)}\n\t\t\t(at 0 0 0)\n\t\t\t(effects (font (size 1.27 1.27)) (hide yes))\n\t\t)\n'
@@ -163,7 +151,7 @@ class Library:
             lib, name = lib_id.split(":")
             if lib == NAME:
                 src = self._project_text
-                body = _balanced(src, src.index(f'\t(symbol "{name}"\n') + 1)
+                body = balanced(src, src.index(f'\t(symbol "{name}"\n') + 1)
             else:
                 body = stock_symbol(lib, name)
             self.texts[lib_id] = body.replace(f'(symbol "{name}"', f'(symbol "{lib_id}"', 1)
@@ -484,7 +472,7 @@ def write_footprint():
         if j < 0:
             out.append(src[i:])
             break
-        block = _balanced(src, j + 1)
+        block = balanced(src, j + 1)
         out.append(src[i:j])
         if not (block.startswith('(pad ""') or block.startswith('(pad "17"')):
             out.append("\t" + block)

@@ -21,11 +21,8 @@ from bioflight.analysis.tools.errors import ValueFormatError
 from bioflight.analysis.tools.notation import format_kicad_value, parse_kicad_value
 from bioflight.analysis.tools.paths import ROOT
 
+from check_helpers import verdicts
 from kicad_edit import set_field, set_value
-
-
-def _verdicts(found):
-    return {c.name: c.passed for c in found}
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +55,7 @@ def test_erc_drc_and_parity_are_zero():
 def test_count_checks_fail_on_any_count():
     erc = {"errors": 0, "warnings": 1, "exclusions": 0}
     drc = {"violations": 0, "unconnected": 2, "parity": 0}
-    v = _verdicts(count_checks(erc, drc, prefix="accel_board"))
+    v = verdicts(count_checks(erc, drc, prefix="accel_board"))
     assert not v["accel_board.erc_warnings"] and not v["accel_board.drc_unconnected"]
     assert v["accel_board.erc_errors"] and v["accel_board.schematic_parity"]
 
@@ -96,7 +93,7 @@ def test_an_edited_resistor_fails_its_row(accel_copy, board):
     ref = board.refs[("W", "tau_x", next(a for (k, r, a) in board.refs if k == "W" and r == "tau_x"))]
     old = parse_kicad_value(board.schematic.part(ref).value, ref)
     set_value(accel_copy.directory / "rows.kicad_sch", format_kicad_value(old * 1.1), ref=ref)
-    v = _verdicts(board_checks.weight_checks(accel_board.read_board(accel_copy)))
+    v = verdicts(board_checks.weight_checks(accel_board.read_board(accel_copy)))
     assert not v["accel_board.weights.tau_x"]
     assert v["accel_board.weights.Fx"] and v["accel_board.inputs.tau_x"]
 
@@ -115,7 +112,7 @@ def test_a_moved_sensor_fails_until_the_weights_are_rewritten(accel_copy):
     _move_footprint(accel_copy.pcb, "U1", 3.0)             # 3 mm to the right: body y
     moved = accel_board.read_board(accel_copy)
     assert moved.chips[4].position[1] == pytest.approx(read_pcb_chips(PROJECT)[0].position[1] + 0.003)
-    v = _verdicts(board_checks.weight_checks(moved))
+    v = verdicts(board_checks.weight_checks(moved))
     assert not all(v[f"accel_board.weights.{n}"] for n in ("tau_x", "tau_y", "tau_z"))
     try:
         changed = accel_board.write_weights(moved, accel_copy)
@@ -124,7 +121,7 @@ def test_a_moved_sensor_fails_until_the_weights_are_rewritten(accel_copy):
         return
     assert changed
     rewritten = accel_board.read_board(accel_copy)
-    assert all(_verdicts(board_checks.weight_checks(rewritten)).values())
+    assert all(verdicts(board_checks.weight_checks(rewritten)).values())
     some = next(iter(changed))
     part = rewritten.schematic.part(some)
     assert part.value == changed[some][1]
@@ -136,7 +133,7 @@ def test_a_resistor_moved_to_another_axis_is_refused_by_the_writer(accel_copy, b
     other = next(a for a in board.wanted.labels if a != axis and a.endswith("_X"))
     set_field(accel_copy.directory / "rows.kicad_sch", "Role", f"W:Fz:{other}", ref=ref)
     edited = accel_board.read_board(accel_copy)
-    assert not _verdicts(board_checks.weight_checks(edited))["accel_board.inputs.Fz"]
+    assert not verdicts(board_checks.weight_checks(edited))["accel_board.inputs.Fz"]
     with pytest.raises(ValueFormatError, match="accel_board_schematic.py"):
         accel_board.wanted_values(edited)
 
@@ -187,7 +184,7 @@ def test_a_resistor_on_the_wrong_node_fails_the_simulation(accel_copy, board):
     broken = network_sim.Bench(drawn.name, accel_board.board_network(board), drawn.deck, drawn.drive,
                                drawn.outputs, drawn.ref, drawn.cx)
     tran = network_sim.transient(broken, duration_s=0.5)
-    v = _verdicts(network_checks.network_checks(tran, network_sim.frequency_response(broken), broken, prefix="x"))
+    v = verdicts(network_checks.network_checks(tran, network_sim.frequency_response(broken), broken, prefix="x"))
     assert not (v["x.tau_x.vs_numpy"] and v["x.pdot_to_tau_x.gain_10"])
     assert v["x.Fz.vs_numpy"]
 
@@ -197,23 +194,23 @@ def test_truth_checks_fail_on_a_board_of_the_wrong_sign(honest):
     is no longer numpy's, the filters' lag alone."""
     tran = honest[0]
     inverted = network_sim.Transient(tran.t, -tran.spice, tran.numpy, tran.truth, tran.full_scale)
-    v = _verdicts(board_checks.truth_checks(inverted))
+    v = verdicts(board_checks.truth_checks(inverted))
     assert sum(not ok for ok in v.values()) >= 4, v
 
 
 def test_noise_matches_the_sensors_and_fails_on_a_wrong_expectation(bench):
     measured, expected = board_checks.noise_density(bench), board_checks.expected_noise(bench)
-    assert all(_verdicts(board_checks.noise_checks(measured, expected)).values())
-    assert not any(_verdicts(board_checks.noise_checks(measured, 1.05 * expected)).values())
+    assert all(verdicts(board_checks.noise_checks(measured, expected)).values())
+    assert not any(verdicts(board_checks.noise_checks(measured, 1.05 * expected)).values())
 
 
 def test_monte_carlo_agrees_with_numpy_and_its_checks_can_fail(board, bench):
     mc = board_mc.run(board, bench, runs=12)
-    v = _verdicts(board_checks.mc_checks(mc))
+    v = verdicts(board_checks.mc_checks(mc))
     assert all(v[f"accel_board.mc.{n}.vs_numpy"] for n in ("Fx", "tau_z"))
     assert all(v[f"accel_board.mc.{n}.p99"] for n in ("Fx", "Fy", "Fz", "tau_x", "tau_y", "tau_z"))
     off = board_mc.MonteCarlo(mc.refs, mc.values, mc.spice + 0.02, mc.numpy, mc.nominal)
-    v = _verdicts(board_checks.mc_checks(off))
+    v = verdicts(board_checks.mc_checks(off))
     assert not v["accel_board.mc.Fx.p99"] and not v["accel_board.mc.Fx.vs_numpy"]
 
 
@@ -223,8 +220,8 @@ def test_monte_carlo_refuses_too_few_runs(board, bench):
 
 
 def test_the_floor_beats_the_dissertation_and_a_flat_board_fails(board):
-    assert all(_verdicts(board_checks.floor_checks(board)).values())
+    assert all(verdicts(board_checks.floor_checks(board)).values())
     flat = [types.SimpleNamespace(name=c.name, ref=c.ref, position=np.array([c.position[0], c.position[1], -0.02]),
                                   rotation=np.eye(3)) for c in board.chips]
-    v = _verdicts(board_checks.floor_checks(types.SimpleNamespace(chips=flat)))
+    v = verdicts(board_checks.floor_checks(types.SimpleNamespace(chips=flat)))
     assert not v["accel_board.rank"]

@@ -5,13 +5,11 @@ import pytest
 from bioflight.analysis.devices import adxl335
 from bioflight.analysis.devices.benches import ADXL_LIB
 
-
-def _verdicts(found):
-    return {c.name: c.passed for c in found}
+from check_helpers import verdicts
 
 
 def test_model_meets_its_datasheet_figures():
-    v = _verdicts(adxl335.checks())
+    v = verdicts(adxl335.checks())
     assert all(v.values()), v
 
 
@@ -27,5 +25,5 @@ def test_a_broken_model_fails_its_checks(tmp_path, old, new, fails):
     assert old in text
     lib = tmp_path / "adxl335.lib"
     lib.write_text(text.replace(old, new))
-    v = _verdicts(adxl335.checks(lib=lib))
+    v = verdicts(adxl335.checks(lib=lib))
     assert {name for name, ok in v.items() if not ok} == fails

@@ -12,9 +12,11 @@ from bioflight.analysis.flight import fafb as study
 from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
 
+from check_helpers import rendered_section, verdicts
+
 
 def _verdicts(st):
-    return {c.name: c.passed for c in study.fafb_checks(st)}
+    return verdicts(study.fafb_checks(st))
 
 
 @pytest.fixture(scope="module")
@@ -75,12 +77,9 @@ def test_impulse_reductions_outside_the_band_fail(honest):
 
 
 def test_the_report_section_lists_every_check(honest, tmp_path):
-    from bioflight.analysis.report.document import Document
     from bioflight.analysis.report.flight.sections import fafb_section
     checks = study.fafb_checks(honest)
-    doc = Document("flight", checks, {"control": "x"})
-    doc.add("fafb", fafb_section(honest, checks))
-    html = doc.write(tmp_path / "r")[0].read_text()
+    html = rendered_section(checks, fafb_section(honest, checks), tmp_path)
     assert all(c.name in html for c in checks) and "gust-rejection" in html
 
 
@@ -95,7 +94,7 @@ def test_delay_puts_the_boundary_at_the_design_gain(honest):
 def test_delay_checks_fail_on_a_wrong_boundary(honest):
     boundary = study.delay_study(honest.model)
     wrong = {**boundary, (0.016, False): 0.8, (0.0, False): 2.0}
-    v = {c.name: c.passed for c in study.delay_checks(wrong, honest.k)}
+    v = verdicts(study.delay_checks(wrong, honest.k))
     assert not v["flight.fafb.delay_boundary_16ms"] and not v["flight.fafb.no_delay_gain"]
     assert v["flight.fafb.delay_boundary_12ms"]
 

@@ -11,9 +11,11 @@ from bioflight.analysis.flight import lateral as study
 from bioflight.models.flight import lateral as lat
 from bioflight.models.flight import roll
 
+from check_helpers import rendered_section, verdicts
+
 
 def _verdicts(st):
-    return {c.name: c.passed for c in study.lateral_checks(st)}
+    return verdicts(study.lateral_checks(st))
 
 
 @pytest.fixture(scope="module")
@@ -64,10 +66,7 @@ def test_an_eigenvalue_count_that_disagrees_with_routh_fails(honest):
 
 
 def test_the_report_section_shows_the_table_and_every_check(honest, tmp_path):
-    from bioflight.analysis.report.document import Document
     from bioflight.analysis.report.flight.sections import lateral_section
     checks = study.lateral_checks(honest)
-    doc = Document("flight", checks, {"control": "x"})
-    doc.add("lateral", lateral_section(honest, checks))
-    html = doc.write(tmp_path / "r")[0].read_text()
+    html = rendered_section(checks, lateral_section(honest, checks), tmp_path)
     assert all(c.name in html for c in checks) and "Y_v" in html and "L_R" in html

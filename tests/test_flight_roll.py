@@ -10,9 +10,11 @@ import pytest
 from bioflight.analysis.flight import roll as study
 from bioflight.models.flight import roll
 
+from check_helpers import rendered_section, verdicts
+
 
 def _verdicts(st):
-    return {c.name: c.passed for c in study.roll_checks(st)}
+    return verdicts(study.roll_checks(st))
 
 
 @pytest.fixture(scope="module")
@@ -69,13 +71,9 @@ def test_routh_refuses_a_vanishing_row():
 
 
 def test_the_report_section_shows_every_check_and_both_figures(honest, tmp_path):
-    from bioflight.analysis.report.document import Document
     from bioflight.analysis.report.flight.sections import roll_section
     checks = study.roll_checks(honest)
-    doc = Document("flight", checks, {"control": "x"})
-    doc.part("Part III")
-    doc.add("roll", roll_section(honest, checks))
-    html = doc.write(tmp_path / "r")[0].read_text()
+    html = rendered_section(checks, roll_section(honest, checks), tmp_path)
     assert all(c.name in html for c in checks)
     assert '<img alt="fig. 4.25 model"' in html and '<img alt="roll poles"' in html
     assert "a pair of unstable complex poles" in html           # the text's words beside the verdict

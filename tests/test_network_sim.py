@@ -10,6 +10,8 @@ import pytest
 from bioflight.analysis.accel import network_checks, network_sim
 from bioflight.analysis.accel.estimator_network import network_design
 
+from check_helpers import verdicts
+
 
 @pytest.fixture(scope="module")
 def design():
@@ -22,12 +24,8 @@ def honest(design):
     return network_sim.transient(bench, duration_s=0.6), network_sim.frequency_response(bench)
 
 
-def _verdicts(found):
-    return {c.name: c.passed for c in found}
-
-
 def test_network_matches_numpy_and_its_filters(design, honest):
-    v = _verdicts(network_checks.network_checks(*honest, network_sim.design_bench(design)))
+    v = verdicts(network_checks.network_checks(*honest, network_sim.design_bench(design)))
     assert all(v.values()), [k for k, ok in v.items() if not ok]
 
 
@@ -40,7 +38,7 @@ def _run(broken, design):
     drawn = network_sim.design_bench(broken)
     judged = network_sim.Bench(drawn.name, design, drawn.deck, drawn.drive, drawn.outputs, drawn.ref, drawn.cx)
     tran = network_sim.transient(judged, duration_s=0.6)
-    return _verdicts(network_checks.network_checks(tran, network_sim.frequency_response(judged), judged))
+    return verdicts(network_checks.network_checks(tran, network_sim.frequency_response(judged), judged))
 
 
 def test_one_resistor_off_fails_the_gain(design):
@@ -64,7 +62,7 @@ def test_an_input_on_the_wrong_node_fails_the_match(design):
 def test_a_phase_off_by_half_a_degree_fails(design, honest):
     tran, freq = honest
     late = {state: (output, gain, phase - 0.5) for state, (output, gain, phase) in freq.items()}
-    v = _verdicts(network_checks.network_checks(tran, late, network_sim.design_bench(design)))
+    v = verdicts(network_checks.network_checks(tran, late, network_sim.design_bench(design)))
     phases = [name for name in v if ".phase_" in name]
     assert phases and not any(v[name] for name in phases)
     assert all(v[name] for name in v if ".gain_" in name)

@@ -27,6 +27,7 @@ from bioflight.analysis.accel.board_geometry import PROJECT, read_geometry
 from bioflight.analysis.accel.estimator_network import OUTPUTS, Row, network_design
 from bioflight.analysis.accel.network_sim import VS_OPAMP, Bench
 from bioflight.analysis.kicad.schematic import export_spice, read_schematic, spice_elements
+from bioflight.analysis.kicad.sexpr import balanced
 from bioflight.analysis.tools.errors import ValueFormatError
 from bioflight.analysis.tools.notation import parse_kicad_value, parse_spice_number
 from bioflight.models.accel import summing
@@ -40,7 +41,6 @@ ROW_NET = {"Fx": "FX", "Fy": "FY", "Fz": "FZ", "tau_x": "TX", "tau_y": "TY", "ta
 #: resistors, each within half a step of its value, is within one step of the wanted weight
 E96_STEP = float(np.max(np.diff(np.log(np.concatenate([summing.E96, [10.0]])))))
 _ROLE = re.compile(r"^(W|RF|RGP|RGN|CX):([A-Za-z_]+\w*?)(?::(\w+))?$")
-_TOL = re.compile(r"(\d+(?:\.\d+)?)\s*%")
 
 
 @dataclass
@@ -114,13 +114,8 @@ def schematic_rows(schematic, labels):
 
 def tolerances(schematic):
     """{reference: relative tolerance} from each R's and C's Spec field (``1 %``, ``0.1 %``)."""
-    out = {}
-    for part in schematic.parts:
-        if part.ref[0] in "RC" and part.ref[1:].isdigit():
-            m = _TOL.search(part.fields.get("Spec", ""))
-            if m:
-                out[part.ref] = float(m.group(1)) / 100
-    return out
+    return {part.ref: part.spec_tolerance for part in schematic.parts
+            if part.ref[0] in "RC" and part.ref[1:].isdigit() and part.spec_tolerance is not None}
 
 
 def read_board(project=PROJECT, workdir=None, runs=0):
@@ -159,7 +154,7 @@ def board_network(board):
 
 
 def _drive_nodes(board):
-    """chip index -> a function of the axis letter giving the node the bench drives."""
+    """Per chip, the prefix of the nodes the bench drives (``acc_u1``: ``acc_u1_x`` ...)."""
     names = []
     for chip in board.chips:
         names.append(f"acc_{chip.ref.lower()}" if chip.ref.startswith("U") else f"acc_{chip.name.lower()}")
@@ -210,20 +205,11 @@ def resistor_mpn(value, tolerance):
 def _symbol_blocks(text):
     """(start, end) of every top-level ``(symbol`` instance of a sheet's text."""
     out, i = [], 0
-    while True:
-        i = text.find("\n\t(symbol\n", i)
-        if i < 0:
-            return out
-        depth, j = 0, i + 2
-        for j in range(i + 2, len(text)):
-            if text[j] == "(":
-                depth += 1
-            elif text[j] == ")":
-                depth -= 1
-                if depth == 0:
-                    break
-        out.append((i + 2, j + 1))
-        i = j
+    while (i := text.find("\n\t(symbol\n", i)) >= 0:
+        start = i + 2
+        i = start + len(balanced(text, start))
+        out.append((start, i))
+    return out
 
 
 def wanted_values(board):

@@ -13,7 +13,7 @@ from bioflight.analysis.accel.board import E96_STEP, weight_errors
 from bioflight.analysis.accel.board_design import assess, candidates
 from bioflight.analysis.accel.estimator_network import OUTPUTS
 from bioflight.analysis.accel.network_checks import MATCH_FS
-from bioflight.analysis.accel.network_sim import axis_filters
+from bioflight.analysis.accel.network_sim import axis_response
 from bioflight.analysis.devices.benches import ADXL_LIB
 from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check, versus_text
 from bioflight.analysis.tools.libparams import subckt_params
@@ -86,9 +86,7 @@ def expected_noise(bench, hz=NOISE_HZ):
     design = bench.design
     n = len(design.labels)
     en = np.where(np.arange(n) % 3 == 2, p["ENZ"], p["ENXY"])
-    w_rc, w_int = axis_filters(bench.cx)
-    w = 2 * np.pi * hz
-    h = np.abs(1 / ((1 + 1j * w / w_rc) * (1 + 1j * w / w_int)))
+    h = np.abs(axis_response(bench.cx, 2 * np.pi * hz))
     real = np.array([r.realised for r in design.rows])
     return np.sqrt(((real * (en * h)[None, :]) ** 2).sum(axis=1)) / design.scale
 

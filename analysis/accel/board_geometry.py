@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bioflight.analysis.kicad.pcb import board_tree, footprint_placements, outline_extent
 from bioflight.analysis.kicad.project import KicadProject
-from bioflight.analysis.kicad.sexpr import parse_sexpr
 from bioflight.analysis.tools.errors import ValueFormatError
 from bioflight.analysis.tools.paths import ROOT
 from bioflight.models.accel.rotation import euler_to_matrix
@@ -79,50 +79,29 @@ def stack_height_m(project=PROJECT):
                                "body z down) in the project settings") from None
 
 
-def _outline_centre(tree, where):
-    xs, ys = [], []
-    for node in tree:
-        if isinstance(node, list) and node and node[0] in ("gr_line", "gr_rect", "gr_arc"):
-            layer = next((n[1] for n in node if isinstance(n, list) and n[0] == "layer"), "")
-            if layer != "Edge.Cuts":
-                continue
-            for n in node:
-                if isinstance(n, list) and n[0] in ("start", "end", "mid"):
-                    xs.append(float(n[1]))
-                    ys.append(float(n[2]))
-    if not xs:
-        raise ValueFormatError(f"{where}: no board outline on Edge.Cuts; expected one to find the stack's axis")
-    return (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
-
-
 def read_pcb_chips(project=PROJECT):
     """The on-board accelerometers, as placed in the PCB: [Chip] sorted by reference."""
     where = project.pcb
     try:
-        tree = parse_sexpr(Path(where).read_text())
+        tree = board_tree(where)
+        xs, ys = outline_extent(tree)
+        placed = footprint_placements(tree)
     except (OSError, ValueError) as exc:
         raise ValueFormatError(f"{where}: cannot read the board ({exc})") from None
-    centre = _outline_centre(tree, where)
+    if not xs:
+        raise ValueFormatError(f"{where}: no board outline on Edge.Cuts; expected one to find the stack's axis")
+    centre = ((min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2)
     z = stack_height_m(project)
-    chips = []
-    for node in tree:
-        if not (isinstance(node, list) and node and node[0] == "footprint"):
-            continue
-        props = {n[1]: n[2] for n in node if isinstance(n, list) and n[0] == "property" and len(n) > 2}
-        if props.get("Value") != SENSOR_VALUE:
-            continue
-        ref = props.get("Reference", "?")
-        layer = next(n[1] for n in node if isinstance(n, list) and n[0] == "layer")
-        if layer != "F.Cu":
-            raise ValueFormatError(f"{where}: {ref} ({SENSOR_VALUE}) is on {layer}; expected F.Cu (the "
-                                   "geometry reader knows the top-side frame only)")
-        at = next(n for n in node if isinstance(n, list) and n[0] == "at")
-        theta = float(at[3]) if len(at) > 3 else 0.0
-        chips.append((ref, float(at[1]), float(at[2]), theta))
+    chips = sorted(((ref, p) for ref, p in placed.items() if p["value"] == SENSOR_VALUE),
+                   key=lambda item: int(item[0].lstrip("U") or 0))
     if not chips:
         raise ValueFormatError(f"{where}: no footprint with value {SENSOR_VALUE}; expected the board's sensors")
-    chips.sort(key=lambda c: int(c[0].lstrip("U") or 0))
-    return [board_chip(f"BRD{k + 1}", ref, x, y, th, centre, z) for k, (ref, x, y, th) in enumerate(chips)]
+    for ref, p in chips:
+        if p["layer"] != "F.Cu":
+            raise ValueFormatError(f"{where}: {ref} ({SENSOR_VALUE}) is on {p['layer']}; expected F.Cu (the "
+                                   "geometry reader knows the top-side frame only)")
+    return [board_chip(f"BRD{k + 1}", ref, p["x"], p["y"], p["rotation"], centre, z)
+            for k, (ref, p) in enumerate(chips)]
 
 
 def _numbers(text, n, where):

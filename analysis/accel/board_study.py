@@ -6,10 +6,7 @@ from dataclasses import dataclass
 
 from bioflight.analysis.accel import board_checks, board_mc, network_checks, network_sim
 from bioflight.analysis.accel.board import PROJECT, board_bench, read_board
-from bioflight.analysis.kicad.pcb import board_parts
-from bioflight.analysis.kicad.schematic import spice_elements
-from bioflight.analysis.ocellar.board_checks import kicad_checks
-from bioflight.analysis.tools.checks import bound_check
+from bioflight.analysis.ocellar.board_checks import kicad_checks, netlist_parts_check
 
 __all__ = ["BoardResults", "board_study"]
 
@@ -27,15 +24,9 @@ class BoardResults:
 
 
 def _netlist_check(bench, board):
-    text = bench.deck([])
-    on_board = {ref for ref, part in board_parts(PROJECT.pcb).items() if not part["board_only"]}
-    excluded = {p.ref for p in board.schematic.parts if p.fields.get("Sim.Enable", "") == "0"
-                or p.ref.startswith("J")}
-    missing = sorted(on_board - excluded - set(spice_elements(text)))
-    return bound_check("accel_board.parts_in_netlist", "exported SPICE netlist", len(missing), 0, "parts missing",
-                       stage="daughterboard",
-                       note=", ".join(missing) or f"all {len(on_board - excluded)} parts but the connectors "
-                                                  f"({', '.join(sorted(excluded))}, excluded from simulation)")
+    excluded = {p.ref for p in board.schematic.parts if p.ref.startswith("J")}      # connectors: not simulated
+    return netlist_parts_check("accel_board.parts_in_netlist", PROJECT.pcb, bench.deck([]), excluded,
+                               stage="daughterboard")
 
 
 def board_study(timed, quick=False):
@@ -51,10 +42,7 @@ def board_study(timed, quick=False):
     mc = timed("daughterboard tolerance Monte Carlo (one ngspice process)",
                lambda: board_mc.run(board, bench, runs=100 if quick else 1000))
     found = (kicad + [_netlist_check(bench, board)] + board_checks.weight_checks(board)
-             + network_checks.network_checks(tran, freq, bench, prefix="accel_board.network")
+             + network_checks.network_checks(tran, freq, bench, prefix="accel_board.network", stage="daughterboard")
              + board_checks.truth_checks(tran) + board_checks.noise_checks(*noise) + board_checks.mc_checks(mc)
              + board_checks.floor_checks(board))
-    for c in found:
-        if not getattr(c, "stage", None):
-            c.stage = "daughterboard"
     return BoardResults(board, bench, counts, tran, freq, noise, mc, found)

@@ -25,7 +25,7 @@ from bioflight.models.accel.inertia import INERTIA_2_32, MASS_KG, force_torque
 from bioflight.models.accel.kinematics import G0, STATES, point_matrix, specific_state
 from bioflight.models.accel.trajectory import hand_motion
 
-__all__ = ["VS_SENSOR", "VS_OPAMP", "CX", "FLIGHT_MOTION", "Bench", "design_bench", "axis_poles", "axis_filters",
+__all__ = ["VS_SENSOR", "VS_OPAMP", "CX", "FLIGHT_MOTION", "Bench", "design_bench", "axis_poles", "axis_filters", "axis_response",
            "chip_forces", "deck", "transient", "frequency_response", "Transient"]
 
 VS_SENSOR = 3.0
@@ -107,6 +107,12 @@ def axis_filters(cx):
     cx = np.asarray(cx, dtype=float)
     w_rc, w_xy, w_z = axis_poles(cx)
     return w_rc, np.where(np.arange(len(cx)) % 3 == 2, w_z, w_xy)
+
+
+def axis_response(cx, omega):
+    """Each axis' complex response at omega (rad/s): the RC with its capacitor and the internal pole."""
+    w_rc, w_int = axis_filters(cx)
+    return 1 / ((1 + 1j * omega / w_rc) * (1 + 1j * omega / w_int))
 
 
 def chip_forces(design, x):

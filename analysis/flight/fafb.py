@@ -11,7 +11,6 @@ import numpy as np
 from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_text
 from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
-from bioflight.models.flight.lateral import M
 
 __all__ = ["FafbStudy", "fafb_study", "fafb_checks", "reductions", "T_END", "GUST_S", "REDUCTION_BAND", "TABLE_4_4",
            "TABLE_4_5", "DELAYS_S", "FILTER_HZ", "largest_stable_gain", "delay_study", "delay_checks"]
@@ -50,7 +49,7 @@ def fafb_study(model=None, routes=None):
     """``routes`` replaces (closed_loop, closed_loop_by_feedback) (tests)."""
     model = model or lat.lateral()
     first, second = routes or (fafb.closed_loop, fafb.closed_loop_by_feedback)
-    k = float((fafb.gain(model) @ M @ model.B).item())
+    k = fafb.loop_gain(model)
     t = np.linspace(0.0, T_END, 5001)
     w = np.logspace(-2, 3, 300)
     err, imp, gust, p0, cmd = {}, {}, {}, {}, {}

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from bioflight.analysis.kicad.sexpr import parse_sexpr
 
-__all__ = ["board_parts", "board_geometry", "design_rules"]
+__all__ = ["board_tree", "board_parts", "footprint_placements", "outline_extent", "board_geometry", "design_rules"]
 
 
 def _children(node, tag):
@@ -19,14 +19,16 @@ def _child(node, tag):
     return found[0] if found else None
 
 
-def _tree(pcb):
+def board_tree(pcb):
+    """A .kicad_pcb parsed (nested lists)."""
     return parse_sexpr(Path(pcb).read_text(encoding="utf-8"))
+
 
 
 def board_parts(pcb):
     """{reference: {'footprint', 'value', 'board_only'}} of the footprints on the board."""
     parts = {}
-    for fp in _children(_tree(pcb), "footprint"):
+    for fp in _children(board_tree(pcb), "footprint"):
         props = {p[1]: p[2] for p in _children(fp, "property") if len(p) > 2}
         attr = _child(fp, "attr") or []
         parts[props.get("Reference", "?")] = {"footprint": fp[1], "value": props.get("Value", ""),
@@ -34,9 +36,21 @@ def board_parts(pcb):
     return parts
 
 
-def board_geometry(pcb):
-    """Outline size, copper layers and copper statistics read from the .kicad_pcb."""
-    tree = _tree(pcb)
+def footprint_placements(tree):
+    """{reference: {'value', 'layer', 'x', 'y', 'rotation'}} (mm, degrees) of the footprints of a
+    parsed board (:func:`board_tree`)."""
+    out = {}
+    for fp in _children(tree, "footprint"):
+        props = {p[1]: p[2] for p in _children(fp, "property") if len(p) > 2}
+        at = _child(fp, "at")
+        out[props.get("Reference", "?")] = {"value": props.get("Value", ""), "layer": _child(fp, "layer")[1],
+                                            "x": float(at[1]), "y": float(at[2]),
+                                            "rotation": float(at[3]) if len(at) > 3 else 0.0}
+    return out
+
+
+def outline_extent(tree):
+    """(xs, ys): the coordinates of every start, mid and end point on Edge.Cuts (a parsed board)."""
     xs, ys = [], []
     for kind in ("gr_line", "gr_arc", "gr_rect"):
         for shape in _children(tree, kind):
@@ -47,6 +61,13 @@ def board_geometry(pcb):
                     if pt:
                         xs.append(float(pt[1]))
                         ys.append(float(pt[2]))
+    return xs, ys
+
+
+def board_geometry(pcb):
+    """Outline size, copper layers and copper statistics read from the .kicad_pcb."""
+    tree = board_tree(pcb)
+    xs, ys = outline_extent(tree)
     layers = _child(tree, "layers") or []
     copper = [entry[1] for entry in layers[1:] if isinstance(entry, list) and entry[1].endswith(".Cu")]
     segments = _children(tree, "segment")

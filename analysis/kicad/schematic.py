@@ -25,6 +25,9 @@ ANALYSIS_LINE = re.compile(r"^\s*\.(title|end|ac|dc|tran|op|noise|control|endc|p
                            re.IGNORECASE)
 
 
+_SPEC_TOLERANCE = re.compile(r"(\d+(?:\.\d+)?)\s*%")
+
+
 @dataclass
 class SchematicPart:
     """One symbol instance as the schematic has it.
@@ -43,6 +46,12 @@ class SchematicPart:
     def role(self):
         """The part's ``Role`` field ('' if it has none)."""
         return self.fields.get("Role", "")
+
+    @property
+    def spec_tolerance(self):
+        """The relative tolerance its ``Spec`` field states (``1 %`` -> 0.01), None if it states none."""
+        match = _SPEC_TOLERANCE.search(self.fields.get("Spec", ""))
+        return float(match.group(1)) / 100 if match else None
 
     @property
     def sheet_name(self):

@@ -6,7 +6,7 @@ Debian's Python for its pcbnew module, can load it by path.
 
 import re
 
-__all__ = ["parse_sexpr"]
+__all__ = ["parse_sexpr", "balanced"]
 
 _TOKEN = re.compile(r'"(?:[^"\\]|\\.)*"|\(|\)|[^\s()"]+')
 
@@ -30,3 +30,27 @@ def parse_sexpr(text):
     if stack:
         raise ValueError("unbalanced '(' in s-expression")
     return cur[0] if len(cur) == 1 else cur
+
+
+def balanced(text, start):
+    """The s-expression that opens at ``text[start]`` (a '('), up to its matching ')'; brackets
+    inside quoted strings (descriptions, text) do not count."""
+    depth, quoted, escaped = 0, False, False
+    for i in range(start, len(text)):
+        ch = text[i]
+        if quoted:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                quoted = False
+        elif ch == '"':
+            quoted = True
+        elif ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth -= 1
+            if depth == 0:
+                return text[start:i + 1]
+    raise ValueError("unbalanced '(' in s-expression")

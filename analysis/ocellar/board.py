@@ -36,7 +36,6 @@ STAGE_SHEET = "bandpass_"
 PART_ROLES = tuple([f"RC{k}" for k in range(1, 5)] + [f"RP{k}" for k in range(1, 5)]
                    + [f"RCMI_{ch.upper()}" for ch in CHANNELS4] + ["RCMF", "RREF1", "RREF2", "CREF"])
 SUPPLY_NET = "VCC"
-_TOLERANCE = re.compile(r"(\d+(?:\.\d+)?)\s*%")
 
 
 def _shown(path):
@@ -69,11 +68,10 @@ def _part_value(part):
 
 
 def _part_tolerance(part):
-    match = _TOLERANCE.search(part.fields.get("Spec", ""))
-    if not match:
+    if part.spec_tolerance is None:
         raise ValueFormatError(f"{part.where()} (Role {part.role}) has no tolerance in its Spec field "
                                f"{part.fields.get('Spec', '')!r} (expected e.g. '0603 thick film 1 %')")
-    return float(match.group(1)) / 100
+    return part.spec_tolerance
 
 
 def schematic_design(schematic):

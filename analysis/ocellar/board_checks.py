@@ -11,7 +11,7 @@ from bioflight.analysis.ocellar import bandpass_checks, copper_checks, estimator
 from bioflight.analysis.ocellar.board import PROJECT, board_chain4
 from bioflight.analysis.tools.checks import bound_check
 
-__all__ = ["kicad_checks", "count_checks", "board_step"]
+__all__ = ["kicad_checks", "count_checks", "netlist_parts_check", "board_step"]
 
 
 def kicad_checks(project=PROJECT, stage="KiCad project", prefix="board"):
@@ -36,14 +36,21 @@ def count_checks(erc, drc, stage="KiCad project", prefix="board"):
                         "count", stage=stage)]
 
 
+def netlist_parts_check(name, pcb, text, excluded=(), stage="KiCad project"):
+    """Every footprint of the board (but board-only ones and ``excluded``, the parts left out of
+    simulation) is an element of the exported SPICE netlist ``text``."""
+    on_board = {ref for ref, part in board_parts(pcb).items() if not part["board_only"]} - set(excluded)
+    missing = sorted(on_board - set(spice_elements(text)))
+    left_out = f" but {', '.join(sorted(excluded))} (excluded from simulation)" if excluded else ""
+    return bound_check(name, "exported SPICE netlist", len(missing), 0, "parts missing", stage=stage,
+                       note=", ".join(missing) or f"all {len(on_board)} parts{left_out}")
+
+
 def board_step(v, ctx):
     """Run everything the board must show; adds checks and v.data['board']."""
     checks, data = kicad_checks()
     chain = board_chain4()
-    on_board = {ref for ref, part in board_parts(PROJECT.pcb).items() if not part["board_only"]}
-    missing = sorted(on_board - set(spice_elements(chain.text)))
-    checks.append(bound_check("board.parts_in_netlist", "exported SPICE netlist", len(missing), 0, "parts missing",
-                              stage="KiCad project", note=", ".join(missing) or f"all {len(on_board)} parts"))
+    checks.append(netlist_parts_check("board.parts_in_netlist", PROJECT.pcb, chain.text))
     data["bandpass"] = {}
     for ch in chain.channels:
         cs, bp_data = bandpass_checks.checks(bandpass_checks.measure_in_chain(chain, ch), f"board_bandpass_{ch}")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CSS", "SCRIPT", "board_facts_table", "esc", "fmt", "figure_html", "image_html", "checks_table", "channel_table",
+__all__ = ["CSS", "SCRIPT", "board_facts_table", "output_images_html", "esc", "fmt", "figure_html", "image_html", "checks_table", "channel_table",
            "matrix_table", "rows_table", "verdict", "agreement_cell", "markdown_paragraphs", "inconsistency_notes"]
 
 CSS = """body{font-family:system-ui,sans-serif;max-width:1180px;margin:auto;padding:1em;color:#222;line-height:1.4}
@@ -233,3 +233,10 @@ def board_facts_table(summary):
              ("KiCad", str(summary.get("kicad", "")))]
     return "<table>" + "".join(f"<tr><th class=l>{esc(k)}</th><td class=l>{esc(x)}</td></tr>" for k, x in facts) \
         + "</table>"
+
+
+def output_images_html(files, items):
+    """The pictures among a board's outputs (``files``: name -> path) that exist, in the order of
+    ``items`` ((name, caption) pairs), each embedded with its caption."""
+    return "".join(image_html(files[key], alt, alt) for key, alt in items
+                   if key in files and Path(files[key]).exists())

@@ -25,8 +25,8 @@ import numpy as np
 from bioflight.models.flight import roll
 from bioflight.models.flight.lateral import M
 
-__all__ = ["MODES", "gain", "closed_loop", "closed_loop_by_feedback", "disturbance_fraction", "closed_loop_delayed",
-           "unstable"]
+__all__ = ["MODES", "gain", "closed_loop", "closed_loop_by_feedback", "loop_gain", "disturbance_fraction",
+           "closed_loop_delayed", "unstable"]
 
 #: mode -> c, and whether K_i is on
 MODES = {"nominal": (0.0, False), "static": (0.0, True), "fafb": (1.0, True)}
@@ -52,13 +52,19 @@ def _outer(k1, k2, k3):
     return k3 * k1, np.array([[0.0, k3 * k2, k3 * k1, 0.0]])
 
 
+def _inner_gain(model, mode, ki):
+    """K_i for ``mode`` (zero when the inner loop is off) and k = K_i M B."""
+    _, on = MODES[mode]
+    ki = (gain(model) if ki is None else np.atleast_2d(ki)) if on else np.zeros((1, 2))
+    return ki, (ki @ M @ model.B).item()
+
+
 def closed_loop(model, mode="fafb", k1=roll.K1, k2=roll.K2, k3=roll.K3, ki=None):
     """The closed loop from the algebraic solution (the module's formula)."""
-    c, on = MODES[mode]
+    c, _ = MODES[mode]
     a4, b4, g4 = _augmented(model)
-    ki = (gain(model) if ki is None else np.atleast_2d(ki)) if on else np.zeros((1, 2))
+    ki, k = _inner_gain(model, mode, ki)
     mm = np.hstack([M, np.zeros((2, 1))])               # accelerometers read (vdot, pdot)
-    k = (ki @ M @ model.B).item()
     kr, ky = _outer(k1, k2, k3)
     # u = [(1 + c k) (kr phi_r - ky x) - ki mm (a4 x + b4 d_i + g4 d)] / (1 + k)
     ux = (-(1 + c * k) * ky - ki @ mm @ a4) / (1 + k)
@@ -71,38 +77,40 @@ def closed_loop(model, mode="fafb", k1=roll.K1, k2=roll.K2, k3=roll.K3, ki=None)
                  outputs=["v", "p", "phi", "y"], name=f"lateral {mode}")
 
 
-def closed_loop_by_feedback(model, mode="fafb", k1=roll.K1, k2=roll.K2, k3=roll.K3, ki=None):
-    """The same closed loop by python-control's ``feedback`` (no formula for the inner loop)."""
-    c, on = MODES[mode]
+def closed_loop_by_feedback(model, mode="fafb", k1=roll.K1, k2=roll.K2, k3=roll.K3, ki=None, path=None):
+    """The same closed loop by python-control's ``feedback`` (no formula for the inner loop);
+    ``path`` (SISO, default none) filters or delays the accelerometers' estimate before K_i."""
+    c, _ = MODES[mode]
     a4, b4, g4 = _augmented(model)
-    ki = (gain(model) if ki is None else np.atleast_2d(ki)) if on else np.zeros((1, 2))
+    ki, k = _inner_gain(model, mode, ki)
     mm = np.hstack([M, np.zeros((2, 1))])
     # the plant: inputs (u, d_i, d_v, d_p), outputs (x, M xdot) -- the second with feedthrough
     bb = np.hstack([b4, b4, g4])
     plant = ct.ss(a4, bb, np.vstack([np.eye(4), mm @ a4]), np.vstack([np.zeros((4, 4)), mm @ bb]))
-    inner_fb = np.zeros((4, 6))
-    inner_fb[0, 4:] = ki[0]                               # u = w - K_i (M xdot)
-    inner = ct.feedback(plant, inner_fb, sign=-1)
-    k = (ki @ M @ model.B).item()
+    if path is None:
+        path = ct.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]])
+    krow = np.hstack([np.zeros(4), ki[0]])[None, :]       # u = w - K_i path(M xdot)
+    first = np.array([[1.0], [0.0], [0.0], [0.0]])
+    inner = ct.feedback(plant, ct.ss(path.A, path.B @ krow, first @ path.C, first @ path.D @ krow), sign=-1)
     kr, ky = _outer(k1, k2, k3)
     outer_fb = np.zeros((4, 6))
     outer_fb[0, :4] = (1 + c * k) * ky[0]                 # w = (1 + c k) u_r, u_r = kr phi_r - ky x
     closed = ct.feedback(inner, outer_fb, sign=-1)
     scale = np.diag([(1 + c * k) * kr, 1.0, 1.0, 1.0])    # the phi_r channel enters through w
-    full = ct.ss(closed.A, closed.B @ scale, closed.C[:4], closed.D[:4] @ scale)
-    return ct.ss(full.A, full.B, full.C, full.D, inputs=["phi_r", "d_i", "d_v", "d_p"],
-                 outputs=["v", "p", "phi", "y"], name=f"lateral {mode} (feedback)")
+    return ct.ss(closed.A, closed.B @ scale, closed.C[:4], closed.D[:4] @ scale,
+                 inputs=["phi_r", "d_i", "d_v", "d_p"], outputs=["v", "p", "phi", "y"],
+                 name=f"lateral {mode} (feedback)")
+
+
+def loop_gain(model, mode="fafb", ki=None):
+    """k = K_i M B of ``mode`` (0 for the nominal loop; 1 for (4.41)'s K_i and one actuator input)."""
+    return _inner_gain(model, mode, ki)[1]
 
 
 def disturbance_fraction(model, mode="fafb", ki=None):
     """What the inner loop leaves of an actuator disturbance at once: B (u + d_i) per unit d_i,
     along B, from the algebraic solution ((1 - k/(1 + k)) = 1/(1 + k) of it; 1/2 for FAFB with k = 1)."""
-    c, on = MODES[mode]
-    if not on:
-        return 1.0
-    ki = gain(model) if ki is None else np.atleast_2d(ki)
-    k = (ki @ M @ model.B).item()
-    return 1.0 / (1.0 + k)
+    return 1.0 / (1.0 + loop_gain(model, mode, ki))
 
 
 def closed_loop_delayed(model, gamma, tau, order=6, filter_hz=None, k1=roll.K1, k2=roll.K2, k3=roll.K3):
@@ -110,25 +118,12 @@ def closed_loop_delayed(model, gamma, tau, order=6, filter_hz=None, k1=roll.K1, 
     delayed by tau (a Pade approximation of ``order``: all-pass, so its gain is 1 at every
     frequency), optionally low-passed by one pole at ``filter_hz`` (the sensors' own filter).
     The feedforward M B u_r is not delayed (the command is known in the same loop iteration)."""
-    a4, b4, g4 = _augmented(model)
-    mm = np.hstack([M, np.zeros((2, 1))])
-    bb = np.hstack([b4, b4, g4])
-    plant = ct.ss(a4, bb, np.vstack([np.eye(4), mm @ a4]), np.vstack([np.zeros((4, 4)), mm @ bb]))
-    ki = gain(model)
-    k = (ki @ M @ model.B).item()
-    path = ct.ss(ct.tf(*ct.pade(tau, order))) if tau > 0 else ct.ss(np.zeros((0, 0)), np.zeros((0, 1)),
-                                                                     np.zeros((1, 0)), [[1.0]])
+    path = ct.ss(ct.tf(*ct.pade(tau, order))) if tau > 0 else None
     if filter_hz:
         wf = 2 * np.pi * filter_hz
-        path = ct.series(path, ct.ss(ct.tf([wf], [1.0, wf])))
-    krow = gamma * np.hstack([np.zeros(4), ki[0]])[None, :]
-    first = np.array([[1.0], [0.0], [0.0], [0.0]])
-    inner_fb = ct.ss(path.A, path.B @ krow, first @ path.C, first @ path.D @ krow)
-    inner = ct.feedback(plant, inner_fb, sign=-1)
-    kr, ky = _outer(k1, k2, k3)
-    outer_fb = np.zeros((4, 6))
-    outer_fb[0, :4] = (1 + gamma * k) * ky[0]
-    return ct.feedback(inner, outer_fb, sign=-1)
+        lag = ct.ss(ct.tf([wf], [1.0, wf]))
+        path = lag if path is None else ct.series(path, lag)
+    return closed_loop_by_feedback(model, "fafb", k1, k2, k3, ki=gamma * gain(model), path=path)
 
 
 def unstable(system, tol=1e-6):

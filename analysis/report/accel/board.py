@@ -13,7 +13,7 @@ from bioflight.analysis.accel.board_mc import mismatch_p99
 from bioflight.analysis.accel.estimator_network import FULL_SCALE, OUTPUT_SWING, OUTPUTS, R_MAX
 from bioflight.analysis.accel.network_checks import DIGITAL_DELAY_S
 from bioflight.analysis.accel.network_sim import FLIGHT_MOTION, VS_OPAMP
-from bioflight.analysis.report.html import board_facts_table, checks_table, esc, figure_html, fmt, image_html
+from bioflight.analysis.report.html import board_facts_table, checks_table, output_images_html, esc, figure_html, fmt, image_html
 from bioflight.models.accel.rotation import matrix_to_euler
 
 __all__ = ["board_section"]
@@ -26,12 +26,9 @@ def _pick(checks, prefix):
 
 
 def _pictures(files):
-    out = []
-    for key, alt in (("render_iso_png", "3D render (kicad-cli pcb render)"),
-                     ("board_svg", "top: the sensors, op-amps, connectors"),
-                     ("board_svg_bottom", "bottom (mirrored): the summing resistors")):
-        if key in files and Path(files[key]).exists():
-            out.append(image_html(files[key], alt, alt))
+    out = [output_images_html(files, (("render_iso_png", "3D render (kicad-cli pcb render)"),
+                                      ("board_svg", "top: the sensors, op-amps, connectors"),
+                                      ("board_svg_bottom", "bottom (mirrored): the summing resistors")))]
     sheets = sorted(Path(files["schematic_svg"]).glob("*.svg")) if "schematic_svg" in files else []
     for sheet in sheets:
         out.append(image_html(sheet, f"schematic {sheet.stem}", f"schematic sheet {sheet.stem}"))

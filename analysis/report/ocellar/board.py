@@ -4,7 +4,7 @@ chain checks run on its own exported netlist."""
 
 from pathlib import Path
 
-from bioflight.analysis.report.html import board_facts_table, checks_table, esc, fmt, image_html, rows_table
+from bioflight.analysis.report.html import board_facts_table, output_images_html, checks_table, esc, fmt, image_html, rows_table
 from bioflight.analysis.ocellar.copper_checks import QUIET_CLEARANCE_MM
 from bioflight.analysis.report.ocellar.chain import of
 
@@ -54,12 +54,9 @@ def board_section(v, summary, files):
     b = v.data["board"]
     chain = b["chain"]
     table = board_facts_table(summary)
-    pictures = []
-    for key, alt in (("render_iso_png", "3D render (kicad-cli pcb render)"),
-                     ("board_svg", "top: copper, silkscreen and outline"),
-                     ("board_svg_bottom", "bottom (mirrored): the ground plane and its jumpers")):
-        if key in files and Path(files[key]).exists():
-            pictures.append(image_html(files[key], alt, alt))
+    pictures = output_images_html(files, (("render_iso_png", "3D render (kicad-cli pcb render)"),
+                                          ("board_svg", "top: copper, silkscreen and outline"),
+                                          ("board_svg_bottom", "bottom (mirrored): the ground plane and its jumpers")))
     sheets = sorted(Path(files["schematic_svg"]).glob("*.svg")) if "schematic_svg" in files else []
     # one picture per sheet file: a sheet used several times (the band-pass) is drawn once
     file_of = {p.sheet_name: p.sheet_file.name for p in b["parts"]}
@@ -81,7 +78,7 @@ each of them is compared with the number kicad-cli wrote into the netlist for th
 BOM and positions are in <code>build/{esc(Path(files.get('bom', 'build/x/y')).parent.name)}/</code>
 (<code>make board-outputs</code>). Click a picture to see it at full size.</p>
 {table}
-{''.join(pictures)}
+{pictures}
 <details><summary>The schematic, sheet by sheet</summary>{''.join(sheet_pics)}</details>
 <details><summary>Every value the analysis uses, from the schematic</summary>{values_table(chain)}</details>
 {checks_table(of(v.checks, "board."))}
