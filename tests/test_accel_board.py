@@ -16,7 +16,7 @@ from bioflight.analysis.accel import board_checks, board_mc, network_checks, net
 from bioflight.analysis.accel.board_geometry import (PROJECT, board_chip, footprint_frame, read_pcb_chips,
                                                      stack_height_m)
 from bioflight.analysis.kicad.project import KicadProject
-from bioflight.analysis.ocellar.board_checks import count_checks, kicad_checks
+from bioflight.analysis.ocellar.board_checks import count_checks, kicad_checks, netlist_parts_check
 from bioflight.analysis.tools.errors import ValueFormatError
 from bioflight.analysis.tools.notation import format_kicad_value, parse_kicad_value
 from bioflight.analysis.tools.paths import ROOT
@@ -225,3 +225,13 @@ def test_the_floor_beats_the_dissertation_and_a_flat_board_fails(board):
                                   rotation=np.eye(3)) for c in board.chips]
     v = verdicts(board_checks.floor_checks(types.SimpleNamespace(chips=flat)))
     assert not v["accel_board.rank"]
+
+
+def test_a_part_missing_from_the_netlist_fails_the_parts_check(bench, board):
+    text = bench.deck([])
+    connectors = {p.ref for p in board.schematic.parts if p.ref.startswith("J")}
+    assert netlist_parts_check("x", PROJECT.pcb, text, connectors).passed
+    without = "\n".join(ln for ln in text.splitlines() if not ln.startswith("R101 "))
+    found = netlist_parts_check("x", PROJECT.pcb, without, connectors)
+    assert not found.passed and found.measured == 1 and "R101" in found.note
+    assert not netlist_parts_check("x", PROJECT.pcb, text).passed          # the connectors are not simulated
