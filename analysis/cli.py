@@ -109,6 +109,14 @@ def _board_weights(args):
 
 
 def _flight(args):
+    from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
+    six = sixdof_study()
+    six_checks = sixdof_checks(six)
+    worst = max(c.measured for c in six_checks if c.name.endswith(".two_ways"))
+    print("6-DOF model (4.10)-(4.15), appendix A:")
+    print(f"  T_o, S_o G_Md, S_o G_Mn: appendix forms against the interconnection, largest difference {worst:.2e}")
+    print(f"  static force feedback: phi/phi_r bandwidth {six.bandwidth['static']:.4g} rad/s against nominal "
+          f"{six.bandwidth['nominal']:.4g}; FAFB: S_o G_Mn rolls off at {six.noise_corner:.4g} rad/s")
     from bioflight.analysis.flight.roll import roll_checks, roll_study
     st = roll_study()
     gm, pm, w_phase, w_gain = st.margins
@@ -131,7 +139,7 @@ def _flight(args):
     red = reductions(fb)
     print(f"FAFB on the lateral model: K_i M B = {fb.k:.4g}; actuator impulse: peak -{red['impulse']['Mp']:.1f} %, "
           f"norm -{red['impulse']['e2']:.1f} %; gust: peak -{red['gust']['Mp']:.1f} %, norm -{red['gust']['e2']:.1f} %")
-    checks = roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
+    checks = six_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
     for c in checks:
         print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")
     return 0 if all(c.passed for c in checks) else 1
@@ -235,8 +243,8 @@ def _parser():
                                           "(KiCad's Update PCB from Schematic, for edits that need no layout)")
     p.add_argument("--board", choices=("ocellar", "accel"), default="ocellar")
     _accel_parser(sub)
-    sub.add_parser("flight", help="the flight-control models of ch. 4 (today: the 1-DOF roll loop and the 2-DOF "
-                                  "lateral model), with their checks")
+    sub.add_parser("flight", help="the flight-control models of ch. 4 (the 6-DOF model and appendix A, the 1-DOF "
+                                  "roll loop, the 2-DOF lateral model with force feedback and FAFB), with their checks")
     p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
     p.add_argument("netlist", type=Path)
     p.add_argument("--analysis", default="op", help="ngspice analysis command, default 'op'")

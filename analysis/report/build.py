@@ -30,6 +30,7 @@ from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
 from bioflight.analysis.flight.fafb import delay_checks, delay_study, fafb_checks, fafb_study
 from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
 from bioflight.analysis.flight.roll import roll_checks, roll_study
+from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
 from bioflight.analysis.report.accel import sections as accel_sections
 from bioflight.analysis.report.flight import sections as flight_sections
 from bioflight.analysis.report.accel.board import board_section as accel_board_section
@@ -120,11 +121,14 @@ def _build(args, out):
         fb = fafb_study()
         fb.delays = delay_study(fb.model)
         fb_checks = fafb_checks(fb) + delay_checks(fb.delays, fb.k)
-        v.checks += checks + lat_checks + fb_checks
+        six = sixdof_study()
+        six_checks = sixdof_checks(six)
+        v.checks += six_checks + checks + lat_checks + fb_checks
+        found["sixdof"] = (six, six_checks)
         found["flight"] = (study, checks)
         found["lateral"] = (lat, lat_checks)
         found["fafb"] = (fb, fb_checks)
-    extra.append(("flight control: the 1-DOF roll loop and the 2-DOF lateral model (ch. 4.2.2)", flight))
+    extra.append(("flight control: the 6-DOF model, the 1-DOF roll loop and the 2-DOF lateral model (ch. 4.2)", flight))
     with ThreadPoolExecutor(max_workers=1) as pool:
         board_files = None if what_if else pool.submit(kicad_outputs.outputs, PROJECT, render=not args.no_render,
                                                        checks=False)
@@ -202,6 +206,8 @@ def _sections(doc, v, files, sens, found):
                 accel_board_section(board, summary, found.get("accel_files", {})), "accel-board")
     if "flight" in found:
         doc.part("Part III. Flight control (ch. 4)")
+        doc.add("The 6-DOF quadrotor (4.10)-(4.15) and appendix A: T_o, S_o G_Md, S_o G_Mn two ways",
+                flight_sections.sixdof_section(*found["sixdof"]), "flight-sixdof")
         doc.add("The 1-DOF roll loop (4.54)-(4.60): S_i, T, poles and margins", flight_sections.roll_section(
             *found["flight"]), "flight-roll")
         doc.add("The 2-DOF lateral model (4.61)-(4.63), table 4.3: eigenvalues", flight_sections.lateral_section(

@@ -9,7 +9,7 @@ from bioflight.analysis.flight.roll import AGREE, OMEGA
 from bioflight.analysis.report.html import checks_table, esc, figure_html
 from bioflight.models.flight import roll
 
-__all__ = ["roll_section", "lateral_section", "fafb_section"]
+__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section"]
 
 
 def _poly(c):
@@ -112,4 +112,51 @@ After a {GUST_S:g} s, 1 m/s lateral gust the lateral position's peak falls by {r
 ({T_END:g} s) by {red['gust']['e2']:.1f} % (flights, table 4.5: 81 % and 82 %): with no position loop the vehicle
 moves with the air whatever the inner loop does. <a href="#why-gust-rejection">Why the flights' gust numbers cannot come
 from this loop, and what they would need</a>.</p>
+{checks_table(checks)}"""
+
+
+def sixdof_section(st, checks):
+    """The generic 6-DOF quadrotor of ch. 4.2.1 and appendix A (issue 11, item 1)."""
+    from bioflight.analysis.flight import sixdof_plots
+    from bioflight.analysis.flight.sixdof import DOUBLET_RAD, GUST_AT, NOISE_SD, detuning
+    from bioflight.models.flight import sixdof as sd
+    p = st.model.params
+    rows = "".join(f"<tr><td class=l>{esc(k)}{' (read as ' + sd.TABLE_READING[k] + ')' if k in sd.TABLE_READING else ''}"
+                   f"</td><td>{v:g}</td></tr>" for k, v in p.items())
+    worst = max(float(c.measured) for c in checks if c.name.endswith(".two_ways"))
+    wl = 5.0 / math.sqrt(sd.SHAPING_GAIN ** 2 - 1)
+    return f"""<p>The small-perturbation model (4.10)-(4.15) (<code>models/flight/sixdof.py</code>): eight states
+(u, v, w, p, q, r, phi, theta), four commands, six gust states, y = (p, q, r, phi, theta), the accelerometers reading
+M xdot, the attitude controller K_o of (4.15). Table 4.2 prints L_v and M_u, for which (4.14) has no place; they are
+read as the roll and pitch damping L_p and M_q (<a href="#why-table-4-2-names">why</a>).</p>
+<table><tr><th class=l>table 4.2</th><th>value</th></tr>{rows}</table>
+<p>Five loops: the nominal attitude loop (fig. 4.5), static force feedback u = u_r - K_i M xdot (fig. 4.7), FAFB
+u = u_r - K_i (M xdot - M B u_r) with K_i = pinv(M B) (4.40)/(4.41), and FAFB with K_i shaped by a low-pass or a
+high-pass filter (figs 4.16/4.17). The text gives the filters only by two numbers, 0 dB at 5 rad/s and a largest gain
+of 10; they are taken as first order: 10 / (s/{wl:.3g} + 1) and 10 (s/{5.0 * math.sqrt(sd.SHAPING_GAIN ** 2 - 1):.3g})
+/ (s/{5.0 * math.sqrt(sd.SHAPING_GAIN ** 2 - 1):.3g} + 1).</p>
+<p><b>Appendix A checked.</b> T_o, S_o G_Md and S_o G_Mn of every loop are computed twice: from the manipulated forms
+(A.10), (A.11), (A.14) (with M B set to zero for static feedback, (A.15)/(A.16), and K_i = 0 for the nominal loop,
+(4.22)) evaluated at each frequency with P = s (sI - A)^-1 B and H = s (sI - A)^-1 G, and from the blocks
+interconnected in python-control, the algebraic inner loop closed by <code>feedback</code>. The largest relative
+difference over 0.01-1000 rad/s, over all maps and loops, is {worst:.1e}: the appendix's block algebra is right.</p>
+{figure_html(sixdof_plots.singular_values(st), "figs 4.10, 4.15, 4.16 model", "largest singular values of T_o and "
+             "S_o G_Md; solid appendix A, dotted the interconnection")}
+<p><b>What the solved inner loop predicts, and the text's claims.</b> With K_i M B = I the accelerometer loop is
+algebraic; solved, (1 + F) u = (1 + c F) u_r - F K_i M (A x + G d). FAFB therefore leaves |1/(1 + F(jw))| of a gust
+at every frequency (a half without shaping: the "downward shift across all frequencies" of fig. 4.15) and passes the
+command; the natural derivatives shrink by the same factor, which moves the slowest closed-loop pole by
+{100 * detuning(st.model):.1f} % and is all that separates the measured share from the prediction. Static feedback
+halves the disturbance and the command together: at high frequency it rejects half, at low frequency nothing, and its
+tracking bandwidth falls (fig. 4.10's slower response). The shaping filters move the rejection band as fig. 4.16
+says, without touching T_o. At low frequency FAFB's T_o is closer to 0 dB than the nominal loop's only in the yaw
+channel, and there by less than a tenth of a dB.</p>
+{figure_html(sixdof_plots.time_histories(st), "figs 4.10/4.15/4.16/4.19 model", f"roll through a {DOUBLET_RAD:g} rad "
+             f"doublet in phi_r and a roll-gust impulse on d_p at {GUST_AT:g} s (sized so the nominal peak is half the "
+             f"doublet), and FAFB with white noise of sd {NOISE_SD:g} on every accelerometer channel")}
+<p><b>Noise (4.48).</b> sigma_max(S_o G_Mn) rolls off at {st.noise_corner:.3g} rad/s, the pole of the yaw loop,
+which carries the largest noise gain (the text: "approximately 1 rad/s"). Roll and pitch pass less noise and roll off
+near their own natural frequency.</p>
+{figure_html(sixdof_plots.noise_singular_values(st), "fig. 4.19 model", "largest singular value of S_o G_Mn")}
+{figure_html(sixdof_plots.shaping_bode(st), "fig. 4.17 model", "the two shaping filters (first order, an assumption)")}
 {checks_table(checks)}"""

@@ -1,0 +1,284 @@
+"""The generic 6-DOF quadrotor of ch. 4.2.1 (issue 11, item 1): T_o (4.44), S_o G_Md (4.45) and
+S_o G_Mn (4.48) from appendix A's forms against the blocks interconnected in python-control, for
+the nominal loop, static force feedback, FAFB and FAFB with the two shaping filters; the closed-loop
+poles against the per-axis solution of the inner loop; and the text's claims about figs 4.10,
+4.15, 4.16 and 4.19 measured against what the solved loop predicts."""
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+from scipy.optimize import brentq
+
+from bioflight.analysis.flight.roll import AGREE, OMEGA, match_poles
+from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check, versus_text
+from bioflight.models.flight import sixdof as sd
+
+__all__ = ["VARIANTS", "SixDofStudy", "sixdof_study", "sixdof_checks", "sigma_max", "detuning", "bandwidth",
+           "noise_corner", "T_END", "DOUBLET_RAD", "NOISE_SD", "NOISE_SEED"]
+
+#: name -> (mode, shaping filter kind or None)
+VARIANTS = {"nominal": ("nominal", None), "static": ("static", None), "fafb": ("fafb", None),
+            "fafb_lowpass": ("fafb", "lowpass"), "fafb_highpass": ("fafb", "highpass")}
+MAP_REFS = {"T_o": "(4.44), (A.10)", "SoGMd": "(4.45), (A.11)", "SoGMn": "(4.48), (A.14)"}
+STATIC_REFS = {"T_o": "(A.15)", "SoGMd": "(A.16)", "SoGMn": "(A.14) with M B = 0"}
+#: the time histories of figs 4.10/4.15/4.16/4.19: a roll doublet of this size (rad), 1 s each way
+#: from t = 1 s, then a roll-gust impulse at t = GUST_AT, scaled so that the nominal loop's roll peak
+#: from it is half the doublet's size (the text gives no sizes; the model is linear)
+DOUBLET_RAD = 0.2
+GUST_AT = 8.0
+T_END = 16.0
+#: fig. 4.19's noisy acceleration estimate: white noise of this sd on every channel of M xdot at
+#: 100 Hz (an assumption of the size of the dissertation array's pdot floor, 0.49 rad/s^2), seeded
+NOISE_SD = 0.5
+NOISE_SEED = 419
+
+
+@dataclass
+class SixDofStudy:
+    model: object
+    omega: np.ndarray
+    appendix: dict            # variant -> {map: (n, 5, m) complex} from appendix A's forms
+    direct: dict              # variant -> the same from the interconnection
+    poles: dict               # variant -> closed-loop poles of the interconnection
+    axis_poles: dict          # mode -> poles from the per-axis solution (static K_i only)
+    filters: dict             # kind -> python-control transfer function
+    t: np.ndarray
+    roll: dict                # variant (and 'fafb_noisy') -> phi(t) for the doublet and the gust
+    gust_size: float
+    accel_roll: dict          # 'fafb', 'fafb_noisy' -> the pdot estimate (M xdot + n)[3] of the FAFB loop
+    bandwidth: dict           # 'nominal', 'static' -> -3 dB frequency of phi/phi_r
+    noise_corner: float       # -3 dB frequency of sigma_max(S_o G_Mn), FAFB
+
+
+def sigma_max(maps):
+    """Largest singular value at each frequency of an (n, rows, cols) response."""
+    return np.array([np.linalg.svd(h, compute_uv=False)[0] for h in maps])
+
+
+def detuning(model, fmax=1.0, k=1.0):
+    """What the solved inner loop changes besides the disturbance's share: each controlled axis' natural
+    derivative a shrinks to a / (1 + F k), moving its slowest closed-loop pole by |a| F k / (1 + F k);
+    relative to that pole, the largest over roll, pitch and yaw (a first-order estimate of how far the
+    disturbance ratio strays from 1 / (1 + F k))."""
+    nominal = sd.axis_poles(model, "nominal")
+    p = model.params
+    share = fmax * k / (1 + fmax * k)
+    roll, pitch, yaw = np.abs(nominal[3]), np.abs(nominal[5]), np.abs(nominal[7])
+    return max(abs(p["L_v"]) * share / roll, abs(p["M_u"]) * share / pitch, abs(p["N_r"]) * share / yaw)
+
+
+def _entry(system_maps, name, row, col):
+    return system_maps[name][:, row, col]
+
+
+def bandwidth(model, mode, ki=None, appendix=sd.appendix_maps):
+    """-3 dB frequency of T_o's phi <- phi_r entry, by root finding on appendix A's form."""
+    def gap(w):
+        return abs(appendix(model, mode, [w], None, ki=ki)["T_o"][0, 3, 3]) - 1 / np.sqrt(2)
+    return _crossing(gap, 0.01, 1000.0)
+
+
+def _crossing(f, lo, hi):
+    """The root of f in [lo, hi]; nan when f does not change sign there (an unstable or odd loop)."""
+    if np.sign(f(lo)) == np.sign(f(hi)):
+        return float("nan")
+    return brentq(f, lo, hi, xtol=1e-12)
+
+
+def noise_corner(model, shaping=None, ki=None, appendix=sd.appendix_maps):
+    """-3 dB frequency of sigma_max(S_o G_Mn) for FAFB against its value at 1e-4 rad/s."""
+    def smax(w):
+        return sigma_max(appendix(model, "fafb", [w], shaping, ki=ki)["SoGMn"])[0]
+    low = smax(1e-4)
+    return _crossing(lambda w: smax(w) - low / np.sqrt(2), 1e-3, 1000.0)
+
+
+def _time_histories(model, loops, t):
+    """phi(t) of each loop for the doublet and the gust; the FAFB loop again with noise, and the pdot
+    its accelerometers report with and without it."""
+    from bioflight.models.flight.sixdof import ACCELS, DISTURBANCES, OUTPUTS
+    n_in = 5 + len(DISTURBANCES) + len(ACCELS)
+    dt = t[1] - t[0]
+    base = np.zeros((n_in, len(t)))
+    base[3] = DOUBLET_RAD * (((t >= 1) & (t < 2)).astype(float) - ((t >= 2) & (t < 3)).astype(float))
+    pulse = np.zeros((n_in, len(t)))
+    pulse[5 + 3, int(round(GUST_AT / dt))] = 1.0 / dt          # a unit impulse on d_p, one sample wide
+    phi = OUTPUTS.index("phi")
+    loops = dict(loops)
+    loops["fafb_accels"] = sd.closed_loop(model, "fafb", accels=True)
+    nominal_gust = ct.forced_response(loops["nominal"], t, pulse).outputs[phi]
+    size = 0.5 * DOUBLET_RAD / np.max(np.abs(nominal_gust))
+    runs = {name: ct.forced_response(loop, t, base + size * pulse).outputs[phi] for name, loop in loops.items()
+            if name in VARIANTS}
+    noise = np.zeros((n_in, len(t)))
+    noise[11:] = np.random.default_rng(NOISE_SEED).normal(0.0, NOISE_SD, (len(ACCELS), len(t)))
+    runs["fafb_noisy"] = ct.forced_response(loops["fafb"], t, base + size * pulse + noise).outputs[phi]
+    pdot = 5 + ACCELS.index("pdot")
+    withacc = loops["fafb_accels"]
+    accel = {"fafb": ct.forced_response(withacc, t, base + size * pulse).outputs[pdot],
+             "fafb_noisy": ct.forced_response(withacc, t, base + size * pulse + noise).outputs[pdot]}
+    return runs, size, accel
+
+
+def sixdof_study(model=None, appendix=None, direct=None, ki=None, axis_poles=None, t_end=T_END):
+    """Everything item 1 asks; ``appendix``, ``direct``, ``axis_poles`` replace the routes and ``ki``
+    the inner gain of both (tests)."""
+    model = model or sd.sixdof()
+    appendix = appendix or sd.appendix_maps
+    direct = direct or sd.closed_loop
+    axis_poles = axis_poles or sd.axis_poles
+    filters = {kind: sd.shaping_filter(kind) for kind in ("lowpass", "highpass")}
+    app, dirm, poles, loops = {}, {}, {}, {}
+    for name, (mode, kind) in VARIANTS.items():
+        f = filters.get(kind)
+        app[name] = appendix(model, mode, OMEGA, f, ki=ki)
+        loops[name] = direct(model, mode, f, ki=ki)
+        dirm[name] = sd.maps_of(loops[name], OMEGA)
+        poles[name] = np.asarray(ct.poles(loops[name]))
+    t = np.linspace(0.0, t_end, int(round(t_end * 100)) + 1)
+    runs, size, accel = _time_histories(model, loops, t)
+    bw = {mode: bandwidth(model, mode, ki, appendix) for mode in ("nominal", "static")}
+    return SixDofStudy(model, OMEGA, app, dirm, poles, {m: axis_poles(model, m) for m in sd.MODES}, filters, t, runs,
+                       float(size), accel, bw, noise_corner(model, None, ki, appendix))
+
+
+def _route_error(a, b):
+    """Largest over frequency of ||a - b||_2 / ||b||_2 (spectral norms); 0 where both vanish."""
+    worst = 0.0
+    for x, y in zip(a, b):
+        den = np.linalg.norm(y, 2)
+        num = np.linalg.norm(x - y, 2)
+        if den > 0:
+            worst = max(worst, num / den)
+        elif num > 0:
+            return float("inf")
+    return float(worst)
+
+
+def sixdof_checks(st):
+    stage = "flight: 6-DOF"
+    m = st.model
+    k = 1.0                                               # K_i M B of (4.41)'s design gain
+    out = [bound_check("flight.sixdof.L_p_is_L_v", "table 4.2, (4.14)",
+                       abs(m.A[3, 3] - m.params["L_v"]) + abs(m.A[4, 4] - m.params["M_u"]), 0.0, "1/s", stage=stage,
+                       **versus_text("table 4.2 prints L_v and M_u; (4.14) uses L_p and M_q", agreement="differs",
+                                     explained_by="table-4-2-names"),
+                       note="A's roll and pitch damping are table 4.2's L_v and M_u, read as L_p and M_q")]
+    for name, (mode, _) in VARIANTS.items():
+        refs = STATIC_REFS if mode == "static" else MAP_REFS
+        for key in ("T_o", "SoGMd", "SoGMn"):
+            if mode == "nominal" and key == "SoGMn":
+                continue
+            ref = "(4.22)" if mode == "nominal" else refs[key]
+            out.append(bound_check(f"flight.sixdof.{name}.{key}.two_ways", ref,
+                                   _route_error(st.appendix[name][key], st.direct[name][key]), AGREE, "relative",
+                                   stage=stage,
+                                   note="appendix A's form evaluated with complex matrices against python-control's "
+                                        "interconnection of the blocks (the inner loop closed by feedback); "
+                                        "largest ||difference||_2 / ||interconnection||_2 over 0.01-1000 rad/s"))
+    for mode in sd.MODES:
+        out.append(bound_check(f"flight.sixdof.{mode}.poles_two_ways", "(4.14), (4.40)",
+                               match_poles(st.poles[mode], st.axis_poles[mode]), AGREE, "relative", stage=stage,
+                               note="eigenvalues of the interconnected loop against the per-axis roots from the solved "
+                                    "inner loop (a -> a/(1+k), b -> b(1+ck)/(1+k))"))
+    rhp = sum(int(np.sum(p.real > 0)) for p in st.poles.values())
+    out.append(absolute_check("flight.sixdof.stable", "(4.15)", rhp, 0, 0, "poles", stage=stage,
+                              note="right-half-plane poles of the five closed loops together"))
+    nominal = sigma_max(st.appendix["nominal"]["SoGMd"])
+    s = 1j * st.omega
+    for name, (mode, kind) in VARIANTS.items():
+        if mode != "fafb":
+            continue
+        f = np.ones_like(s) if kind is None else np.squeeze(st.filters[kind](s))
+        fmax = 1.0 if kind is None else sd.SHAPING_GAIN
+        predicted = np.abs(1.0 / (1.0 + f * k))
+        ratio = sigma_max(st.appendix[name]["SoGMd"]) / nominal
+        tol = 2 * detuning(m, fmax, k)
+        text = ("attenuation of disturbances across all frequencies" if kind is None else
+                "filtering diminishes or improves disturbance rejection over the band it attenuates or amplifies")
+        out.append(bound_check(f"flight.sixdof.{name}.disturbance_share", "(4.45), (4.40)",
+                               float(np.max(np.abs(ratio / predicted - 1))), tol, "relative", stage=stage,
+                               **versus_text(text, agreement="agrees"),
+                               note="sigma_max(S_o G_Md) over the nominal loop's against |1/(1 + F(jw) K_i M B)|, the "
+                                    "share of a disturbance the solved inner loop leaves; limit twice the shift of the "
+                                    "axes' slowest poles (their natural derivatives shrink too)"))
+    ratio = sigma_max(st.appendix["static"]["SoGMd"]) / nominal
+    tol = 2 * detuning(m, 1.0, k)
+    out.append(absolute_check("flight.sixdof.static.disturbance_high", "(A.16)", ratio[-1], 1 / (1 + k), tol,
+                              "of nominal", stage=stage,
+                              **versus_text("improvements in disturbance rejection for high frequency inputs",
+                                            agreement="agrees"),
+                              note=f"sigma_max(S_o G_Md) of static force feedback over nominal at {st.omega[-1]:g} rad/s: "
+                                   "the inner loop halves the disturbance"))
+    out.append(absolute_check("flight.sixdof.static.disturbance_low", "(A.16)", ratio[0], 1.0, tol, "of nominal",
+                              stage=stage,
+                              note=f"the same at {st.omega[0]:g} rad/s: it halves the attitude loop's gain too, so at low "
+                                   "frequency nothing is gained"))
+    bw_nom, bw_static = st.bandwidth["nominal"], st.bandwidth["static"]
+    out.append(relative_check("flight.sixdof.static.tracking_slowed", "(4.35), (A.15)", bw_static / bw_nom,
+                              _second_order_bw(m, "static") / _second_order_bw(m, "nominal"), 1e-6, "of nominal",
+                              stage=stage, **versus_text("the closed loop system response to reference commands is "
+                                                         "slowed", agreement="agrees" if bw_static < bw_nom else "differs"),
+                              note=f"-3 dB bandwidth of phi/phi_r, static force feedback over nominal ({bw_static:.3g} "
+                                   f"against {bw_nom:.3g} rad/s), against the second-order formula with the shrunk "
+                                   "coefficients"))
+    limit = 20 * np.log10(1 + tol)
+    to_nom = sigma_max(st.appendix["nominal"]["T_o"])
+    to_fafb = sigma_max(st.appendix["fafb"]["T_o"])
+    out.append(bound_check("flight.sixdof.fafb.tracking_kept", "(4.44)",
+                           float(np.max(np.abs(20 * np.log10(to_fafb / to_nom)))), limit, "dB", stage=stage,
+                           **versus_text("no degradation of reference tracking", agreement="agrees"),
+                           note="largest |sigma_max(T_o) FAFB - nominal| over frequency; the feedforward passes the "
+                                "command, only the halved natural derivatives differ"))
+    shaped = max(float(np.max(np.abs(20 * np.log10(sigma_max(st.appendix[v]["T_o"]) / to_fafb))))
+                 for v in ("fafb_lowpass", "fafb_highpass"))
+    out.append(bound_check("flight.sixdof.shaping.tracking_kept", "(4.44)", shaped,
+                           20 * np.log10(1 + 2 * detuning(m, sd.SHAPING_GAIN, k)), "dB", stage=stage,
+                           **versus_text("the tracking performance is unaffected by the filtering", agreement="agrees"),
+                           note="largest |sigma_max(T_o)| difference of the shaped loops from unshaped FAFB"))
+    yaw = sd.OUTPUTS.index("r")
+    low = {v: abs(st.appendix[v]["T_o"][0, yaw, yaw]) for v in ("nominal", "fafb")}
+    expected = _yaw_dc(m, "fafb", k)
+    out.append(absolute_check("flight.sixdof.fafb.low_freq_tracking", "(4.44)", 20 * np.log10(low["fafb"]),
+                              20 * np.log10(expected), 0.01, "dB", stage=stage,
+                              **versus_text("at low frequencies T_o is closer to 0 dB for FAFB than for the nominal case",
+                                            agreement="agrees" if abs(np.log(low["fafb"])) < abs(np.log(low["nominal"]))
+                                            else "differs"),
+                              note=f"|T_o| of yaw rate at {st.omega[0]:g} rad/s: FAFB {20 * np.log10(low['fafb']):.3f} dB, "
+                                   f"nominal {20 * np.log10(low['nominal']):.3f} dB; expected the solved loop's DC gain "
+                                   "b'K_r / (b'K_r - a'); the roll and pitch entries are 0 dB in both"))
+    corner = st.noise_corner
+    out.append(relative_check("flight.sixdof.fafb.noise_corner", "(4.48)", corner, abs(_yaw_pole(m, "fafb", k)), 1e-3,
+                              "rad/s", stage=stage, **versus_text(1.0, measured=corner, rel=0.5),
+                              note="-3 dB frequency of sigma_max(S_o G_Mn), the text's noise roll-off \"at approximately 1 "
+                                   "rad/s\"; expected the yaw loop's pole, which carries the largest noise gain, "
+                                   "b'K_r - a' with the halved natural derivative"))
+    return out
+
+
+def _shrunk(m, mode, k, a_name, b_name):
+    c, on = sd.MODES[mode]
+    k = k if on else 0.0
+    return m.params[a_name] / (1 + k), m.params[b_name] * (1 + c * k) / (1 + k)
+
+
+def _second_order_bw(m, mode, k=1.0):
+    """-3 dB frequency of b K_phi / (s^2 + (b K_p - a) s + b K_phi) in closed form."""
+    a, b = _shrunk(m, mode, k, "L_v", "L_R")
+    if b * m.params["K_phi"] <= 0:
+        return float("nan")                                # no oscillator: an unstable law
+    wn = np.sqrt(b * m.params["K_phi"])
+    zeta = (b * m.params["K_p"] - a) / (2 * wn)
+    x = 1 - 2 * zeta ** 2
+    return wn * np.sqrt(x + np.sqrt(x ** 2 + 1))
+
+
+def _yaw_pole(m, mode, k=1.0):
+    a, b = _shrunk(m, mode, k, "N_r", "N_Y")
+    return a - b * m.params["K_r"]
+
+
+def _yaw_dc(m, mode, k=1.0):
+    a, b = _shrunk(m, mode, k, "N_r", "N_Y")
+    return b * m.params["K_r"] / (b * m.params["K_r"] - a)
