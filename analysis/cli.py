@@ -130,7 +130,8 @@ def _flight(args):
     print("2-DOF lateral model (4.61)-(4.63):")
     print("  open loop:   " + ", ".join(f"{p:.4g}" for p in sorted(lat.open_poly, key=lambda z: z.real)))
     print("  closed loop: " + ", ".join(f"{p:.4g}" for p in sorted(lat.closed_poly, key=lambda z: z.real)))
-    from bioflight.analysis.flight.fafb import delay_checks, delay_study, fafb_checks, fafb_study, reductions
+    from bioflight.analysis.flight.fafb import (delay_checks, delay_study, fafb_checks, fafb_study, reductions,
+                                               shape_checks, shape_study)
     fb = fafb_study()
     delays = delay_study(fb.model)
     print("FAFB: largest stable gain gamma, delay (ms): no filter / with the 50 Hz pole: "
@@ -139,7 +140,14 @@ def _flight(args):
     red = reductions(fb)
     print(f"FAFB on the lateral model: K_i M B = {fb.k:.4g}; actuator impulse: peak -{red['impulse']['Mp']:.1f} %, "
           f"norm -{red['impulse']['e2']:.1f} %; gust: peak -{red['gust']['Mp']:.1f} %, norm -{red['gust']['e2']:.1f} %")
-    checks = six_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
+    shapes = shape_study(fb.model)
+    pulse = [v for (kind, _, _), v in shapes.items() if kind == "pulse"]
+    gust = [v for (kind, _, _), v in shapes.items() if kind == "gust"]
+    print(f"  over pulse shapes and windows: actuator {min(min(v.values()) for v in pulse):.1f}-"
+          f"{max(max(v.values()) for v in pulse):.1f} %, gust {min(min(v.values()) for v in gust):.1f}-"
+          f"{max(max(v.values()) for v in gust):.1f} %")
+    checks = (six_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
+              + shape_checks(shapes, fb.k))
     for c in checks:
         print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")
     return 0 if all(c.passed for c in checks) else 1

@@ -102,3 +102,18 @@ def test_delay_checks_fail_on_a_wrong_boundary(honest):
 def test_a_delayed_loop_above_the_boundary_is_unstable(honest):
     assert fafb.unstable(fafb.closed_loop_delayed(honest.model, 1.1, 0.016))
     assert not fafb.unstable(fafb.closed_loop_delayed(honest.model, 0.9, 0.016))
+
+
+def test_the_reductions_hold_over_shapes_and_windows_and_fail_for_a_loop_that_removes_nothing(honest):
+    shapes = study.shape_study(honest.model)
+    v = verdicts(study.shape_checks(shapes, honest.k))
+    assert v["flight.fafb.shape.pulse"] and v["flight.fafb.shape.gust"]
+    # the impulse with the 10 s window is the table-4.4 case computed above
+    red = study.reductions(honest)
+    assert shapes[("pulse", 0.0, study.T_END)]["Mp"] == pytest.approx(red["impulse"]["Mp"], abs=0.05)
+    # an "FAFB" that is the nominal loop removes nothing: the pulse check fails
+    same = {mode: fafb.closed_loop(honest.model, "nominal") for mode in ("nominal", "fafb")}
+    assert not verdicts(study.shape_checks(study.shape_study(honest.model, same), honest.k))["flight.fafb.shape.pulse"]
+    # a gust check against a bound the reductions exceed fails
+    assert not verdicts(study.shape_checks({("gust", 1.0, 5.0): {"Mp": 80.0, "e2": 80.0},
+                                            ("pulse", 0.0, 5.0): {"Mp": 50.0, "e2": 50.0}}, 1.0))["flight.fafb.shape.gust"]

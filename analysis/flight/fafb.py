@@ -13,7 +13,8 @@ from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
 
 __all__ = ["FafbStudy", "fafb_study", "fafb_checks", "reductions", "T_END", "GUST_S", "REDUCTION_BAND", "TABLE_4_4",
-           "TABLE_4_5", "DELAYS_S", "FILTER_HZ", "largest_stable_gain", "delay_study", "delay_checks"]
+           "TABLE_4_5", "DELAYS_S", "FILTER_HZ", "largest_stable_gain", "delay_study", "delay_checks", "PULSE_WIDTHS_S",
+           "GUST_WIDTHS_S", "WINDOWS_S", "shape_study", "shape_checks"]
 
 T_END = 10.0
 #: the gust: a 1 m/s lateral wind d_v for this long (the flights' source blew 15 m/s at 0.5 m; a
@@ -39,6 +40,7 @@ class FafbStudy:
     p0: dict                       # mode -> p just after the d_i impulse (B's p entry of the closed loop)
     command: dict                  # mode -> the p-dot a phi_r step makes at once
     delays: dict = None            # (tau, filtered) -> largest stable gamma (delay_study), when computed
+    shapes: dict = None            # (kind, width, window) -> reductions (shape_study), when computed
 
 
 def _metrics(x, t):
@@ -163,3 +165,53 @@ def delay_checks(boundary, k):
                                        "(Pade, all-pass); expected 1/(K_i M B): the inner loop's gain at high "
                                        "frequency, where the delay turns its phase round"))
     return out
+
+
+#: the disturbances' shapes and the metric's window: actuator pulses of unit area (0 is the impulse),
+#: 1 m/s gusts of these lengths, integrated over these windows
+PULSE_WIDTHS_S = (0.0, 0.05, 0.2, 0.5, 1.0, 2.0)
+GUST_WIDTHS_S = (0.1, 0.5, 2.0, 5.0)
+WINDOWS_S = (5.0, 10.0, 20.0)
+
+
+def shape_study(model=None, loops=None, rate=500.0):
+    """{('pulse' | 'gust', width, window): {'Mp': %, 'e2': %}}: FAFB's reductions against the nominal loop
+    for each disturbance shape and window (roll for the actuator pulse, lateral position for the gust).
+    ``loops`` replaces {mode: closed loop} (tests)."""
+    model = model or lat.lateral()
+    loops = loops or {mode: fafb.closed_loop(model, mode) for mode in ("nominal", "fafb")}
+    out = {}
+    for kind, widths, channel, output in (("pulse", PULSE_WIDTHS_S, 1, 2), ("gust", GUST_WIDTHS_S, 2, 3)):
+        for width in widths:
+            for window in WINDOWS_S:
+                t = np.linspace(0.0, window, int(round(window * rate)) + 1)
+                met = {}
+                for mode, sys in loops.items():
+                    if width == 0.0:
+                        y = np.squeeze(ct.impulse_response(sys, t, input=channel).outputs)[output]
+                    else:
+                        u = np.zeros((4, len(t)))
+                        u[channel] = np.where(t < width, 1.0 / width if kind == "pulse" else 1.0, 0.0)
+                        y = ct.forced_response(sys, t, u).outputs[output]
+                    met[mode] = _metrics(y, t)
+                out[(kind, width, window)] = {key: 100 * (1 - met["fafb"][i] / met["nominal"][i])
+                                              for i, key in enumerate(("Mp", "e2"))}
+    return out
+
+
+def shape_checks(shapes, k):
+    """The actuator-pulse reductions stay near the algebraic loop's share whatever the pulse and the
+    window; the gust's stay below it (and vanish as the window grows: the drift dominates)."""
+    stage = "flight: force feedback"
+    expected = 100 * (1 - 1 / (1 + k))
+    pulses = [v[key] for (kind, _, _), v in shapes.items() if kind == "pulse" for key in ("Mp", "e2")]
+    gusts = [v[key] for (kind, _, _), v in shapes.items() if kind == "gust" for key in ("Mp", "e2")]
+    worst = max(pulses, key=lambda x: abs(x - expected))
+    return [absolute_check("flight.fafb.shape.pulse", "table 4.4, (4.40)", worst, expected, REDUCTION_BAND,
+                           "% reduction", stage=stage,
+                           note=f"the reduction farthest from {expected:.0f} % over actuator pulses of "
+                                f"{', '.join(f'{w:g}' for w in PULSE_WIDTHS_S)} s (unit area; 0 = impulse) and windows "
+                                f"of {', '.join(f'{w:g}' for w in WINDOWS_S)} s, peak and 2-norm"),
+            bound_check("flight.fafb.shape.gust", "table 4.5, (4.40)", max(gusts), expected, "% reduction", stage=stage,
+                        note=f"the largest gust reduction over gusts of {', '.join(f'{w:g}' for w in GUST_WIDTHS_S)} s "
+                             "and the same windows; bound: the algebraic loop's share")]

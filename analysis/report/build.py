@@ -27,7 +27,8 @@ from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.devices.isl28208 import params as opamp_params
 from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
-from bioflight.analysis.flight.fafb import delay_checks, delay_study, fafb_checks, fafb_study
+from bioflight.analysis.flight.fafb import (delay_checks, delay_study, fafb_checks, fafb_study, shape_checks,
+                                           shape_study)
 from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
 from bioflight.analysis.flight.roll import roll_checks, roll_study
 from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
@@ -120,7 +121,8 @@ def _build(args, out):
         lat_checks = lateral_checks(lat)
         fb = fafb_study()
         fb.delays = delay_study(fb.model)
-        fb_checks = fafb_checks(fb) + delay_checks(fb.delays, fb.k)
+        fb.shapes = shape_study(fb.model)
+        fb_checks = fafb_checks(fb) + delay_checks(fb.delays, fb.k) + shape_checks(fb.shapes, fb.k)
         six = sixdof_study()
         six_checks = sixdof_checks(six)
         v.checks += six_checks + checks + lat_checks + fb_checks

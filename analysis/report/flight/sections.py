@@ -112,7 +112,32 @@ After a {GUST_S:g} s, 1 m/s lateral gust the lateral position's peak falls by {r
 ({T_END:g} s) by {red['gust']['e2']:.1f} % (flights, table 4.5: 81 % and 82 %): with no position loop the vehicle
 moves with the air whatever the inner loop does. <a href="#why-gust-rejection">Why the flights' gust numbers cannot come
 from this loop, and what they would need</a>.</p>
+{_shape_html(st)}
 {checks_table(checks)}"""
+
+
+def _shape_html(st):
+    """FAFB's reductions for each disturbance shape and window (``st.shapes``), when computed."""
+    from bioflight.analysis.flight.fafb import WINDOWS_S
+    shapes = getattr(st, "shapes", None)
+    if not shapes:
+        return ""
+    head = "".join(f"<th>{w:g} s: peak</th><th>{w:g} s: norm</th>" for w in WINDOWS_S)
+    rows = ""
+    for kind, label in (("pulse", "actuator pulse"), ("gust", "lateral gust")):
+        for width in sorted({w for (k, w, _) in shapes if k == kind}):
+            cells = "".join(f"<td>{shapes[(kind, width, win)]['Mp']:.1f}</td><td>{shapes[(kind, width, win)]['e2']:.1f}</td>"
+                            for win in WINDOWS_S)
+            name = "impulse" if width == 0 else f"{width:g} s"
+            rows += f"<tr><td class=l>{label}, {name}</td>{cells}</tr>"
+    return f"""<h3>How the reductions depend on the disturbance and the window</h3>
+<p>The flights report one disturbance each; the model can vary them. FAFB's reductions (per cent, against the nominal
+loop) for actuator pulses of unit area and growing length, and for 1 m/s lateral gusts of growing length, each
+measured over three windows:</p>
+<table><tr><th class=l>disturbance</th>{head}</tr>{rows}</table>
+<p>The actuator pulse's reductions stay near the algebraic loop's half for every shape and window: a long pulse lets
+the attitude loop answer first and FAFB's share falls a little. The gust's stay small and shrink as the window grows,
+since the drift with the air, which no inner loop removes, fills more of the norm.</p>"""
 
 
 def sixdof_section(st, checks):
