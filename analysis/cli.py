@@ -109,6 +109,10 @@ def _board_weights(args):
 
 
 def _flight(args):
+    if getattr(args, "what", None) == "netlists":
+        from bioflight.models.flight.netlists import write_library
+        print(f"wrote {write_library()}")
+        return 0
     from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
     six = sixdof_study()
     six_checks = sixdof_checks(six)
@@ -146,7 +150,12 @@ def _flight(args):
     print(f"  over pulse shapes and windows: actuator {min(min(v.values()) for v in pulse):.1f}-"
           f"{max(max(v.values()) for v in pulse):.1f} %, gust {min(min(v.values()) for v in gust):.1f}-"
           f"{max(max(v.values()) for v in gust):.1f} %")
-    checks = (six_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
+    from bioflight.analysis.flight.spice_loops import spice_loop_checks, spice_loop_study
+    loops = spice_loop_study()
+    loop_checks = spice_loop_checks(loops)
+    print("the loops in ngspice against python-control (of the peak): "
+          + ", ".join(f"{c.name.split('.', 2)[2]} {c.measured:.1e}" for c in loop_checks[:-1]))
+    checks = (six_checks + loop_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
               + shape_checks(shapes, fb.k))
     for c in checks:
         print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")
@@ -251,8 +260,11 @@ def _parser():
                                           "(KiCad's Update PCB from Schematic, for edits that need no layout)")
     p.add_argument("--board", choices=("ocellar", "accel"), default="ocellar")
     _accel_parser(sub)
-    sub.add_parser("flight", help="the flight-control models of ch. 4 (the 6-DOF model and appendix A, the 1-DOF "
-                                  "roll loop, the 2-DOF lateral model with force feedback and FAFB), with their checks")
+    p = sub.add_parser("flight", help="the flight-control models of ch. 4 (the 6-DOF model and appendix A, the 1-DOF "
+                                      "roll loop, the 2-DOF lateral model with force feedback and FAFB, the loops in "
+                                      "ngspice), with their checks")
+    p.add_argument("what", nargs="?", choices=["netlists"],
+                   help="netlists: rewrite spice/flight/flight.lib from the models and stop")
     p = sub.add_parser("simulate", help="run one analysis of a netlist and print vectors")
     p.add_argument("netlist", type=Path)
     p.add_argument("--analysis", default="op", help="ngspice analysis command, default 'op'")

@@ -5,7 +5,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["roll_bode", "roll_poles"]
+__all__ = ["roll_bode", "roll_poles", "spice_loops"]
 
 
 def _figure(width, height):
@@ -52,4 +52,25 @@ def roll_poles(st):
     ax.set_ylabel("imaginary (rad/s)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
+    return fig
+
+
+def spice_loops(st):
+    """The closed loops' step and impulse, ngspice (solid) over python-control (dotted), and the difference."""
+    fig = _figure(10, 5.2)
+    axes = fig.subplots(2, 2, sharex=True)
+    for col, case in enumerate(("step", "impulse")):
+        ax, err = axes[0, col], axes[1, col]
+        for plant, color in (("roll", "C0"), ("lateral", "C1")):
+            a, b = np.atleast_2d(st.spice[(plant, case)])[-1], np.atleast_2d(st.python[(plant, case)])[-1]
+            ax.plot(st.t, a, color=color, lw=1.3, label=f"{plant}: phi, ngspice")
+            ax.plot(st.t, b, ":", color="k", lw=0.8)
+            err.plot(st.t, (a - b) / np.max(np.abs(b)), color=color, lw=0.8)
+        ax.set_title(f"{case} ({'phi_r' if case == 'step' else 'd_i'})", fontsize=9)
+        err.set_xlabel("t (s)")
+        err.set_ylabel("difference / peak")
+        for x in (ax, err):
+            x.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("phi (rad)")
+    axes[0, 0].legend(fontsize=7, title="dotted: python-control", title_fontsize=7)
     return fig

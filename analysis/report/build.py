@@ -32,6 +32,7 @@ from bioflight.analysis.flight.fafb import (delay_checks, delay_study, fafb_chec
 from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
 from bioflight.analysis.flight.roll import roll_checks, roll_study
 from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
+from bioflight.analysis.flight.spice_loops import spice_loop_checks, spice_loop_study
 from bioflight.analysis.report.accel import sections as accel_sections
 from bioflight.analysis.report.flight import sections as flight_sections
 from bioflight.analysis.report.accel.board import board_section as accel_board_section
@@ -127,6 +128,10 @@ def _build(args, out):
         six_checks = sixdof_checks(six)
         v.checks += six_checks + checks + lat_checks + fb_checks
         found["sixdof"] = (six, six_checks)
+        loops = spice_loop_study()
+        loop_checks = spice_loop_checks(loops)
+        v.checks += loop_checks
+        found["spice_loops"] = (loops, loop_checks)
         found["flight"] = (study, checks)
         found["lateral"] = (lat, lat_checks)
         found["fafb"] = (fb, fb_checks)
@@ -216,6 +221,8 @@ def _sections(doc, v, files, sens, found):
             *found["lateral"]), "flight-lateral")
         doc.add("Force feedback and force-adaptive feedback (4.34)-(4.41), tables 4.4 and 4.5",
                 flight_sections.fafb_section(*found["fafb"]), "flight-fafb")
+        doc.add("The flight models in ngspice: native-element plants and the law (4.56) against python-control",
+                flight_sections.spice_loops_section(*found["spice_loops"]), "flight-spice")
     doc.part("")
     timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
     if "accel" in found:

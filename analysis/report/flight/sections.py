@@ -9,7 +9,7 @@ from bioflight.analysis.flight.roll import AGREE, OMEGA
 from bioflight.analysis.report.html import checks_table, esc, figure_html
 from bioflight.models.flight import roll
 
-__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section"]
+__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section", "spice_loops_section"]
 
 
 def _poly(c):
@@ -184,4 +184,20 @@ which carries the largest noise gain (the text: "approximately 1 rad/s"). Roll a
 near their own natural frequency.</p>
 {figure_html(sixdof_plots.noise_singular_values(st), "fig. 4.19 model", "largest singular value of S_o G_Mn")}
 {figure_html(sixdof_plots.shaping_bode(st), "fig. 4.17 model", "the two shaping filters (first order, an assumption)")}
+{checks_table(checks)}"""
+
+
+def spice_loops_section(st, checks):
+    """The flight models as native-element netlists in ngspice (issue 12, item 1)."""
+    from bioflight.analysis.flight.spice_loops import AGREE_PEAK, TMAX
+    return f"""<p>The 1-DOF roll plant (G_A (4.60) in controllable canonical form, then G_P = 1/s^2), the 2-DOF lateral
+plant (4.62) and the law (4.56) as SPICE subcircuits (<code>spice/flight/flight.lib</code>, written by
+<code>models/flight/netlists.py</code> from the same parameters as the python models): each state a 1 F capacitor fed
+by voltage-controlled current sources, the outputs behavioural sums. XSPICE's <code>s_xfer</code> is not used: it is
+first-order accurate in time. The closed loops' step in phi_r and impulse in d_i (the state jump B set by
+<code>.ic</code>) run in ngspice with a {TMAX * 1e3:g} ms largest step; the open plants' responses by
+<code>.ac</code> (which holds the unstable plants: it solves the linear equations at each frequency). The limit is
+{AGREE_PEAK:g} of the peak.</p>
+{figure_html(plots.spice_loops(st), "flight loops in ngspice", "closed-loop phi in ngspice and python-control, and "
+             "their difference over the peak")}
 {checks_table(checks)}"""

@@ -1,0 +1,144 @@
+"""The flight models in ngspice against python-control (issue 12, item 1): the 1-DOF roll plant
+(4.54)/(4.60) and the 2-DOF lateral plant (4.62) from native elements (spice/flight/flight.lib, written
+by models/flight/netlists.py), with the (4.56) law; the closed loops' step in phi_r and impulse in
+d_i, and the open plants' frequency responses.
+
+An impulse in d_i is the state jump it causes: B (the input column) as the initial state, set by
+``.ic`` on the plant's internal nodes with ``uic``. ngspice's transient points are not uniform; its
+waveform is interpolated linearly onto python-control's uniform grid (the interpolation error, about
+(dt^2/8) |phi''|, is below 1e-5 of the peak at the 0.25 ms step used)."""
+
+from dataclasses import dataclass
+
+import control as ct
+import numpy as np
+
+from bioflight.analysis.tools.checks import bound_check
+from bioflight.analysis.tools.errors import BioflightError
+from bioflight.analysis.tools.ngspice import Analysis, run_deck
+from bioflight.models.flight import fafb
+from bioflight.models.flight import lateral as lat
+from bioflight.models.flight import netlists
+from bioflight.models.flight import roll
+
+__all__ = ["AGREE_PEAK", "T_END", "TMAX", "SpiceLoopStudy", "spice_loop_study", "spice_loop_checks", "peak_error"]
+
+#: the issue's agreement: within 1e-4 of the peak
+AGREE_PEAK = 1e-4
+T_END = 10.0
+TMAX = 2.5e-4
+OPTIONS = ".options reltol=1e-7 abstol=1e-12 vntol=1e-12"
+#: 0.01-1000 rad/s in Hz
+AC = "ac dec 50 0.00159155 159.155"
+
+ROLL_LOOP = """Vphir phi_r 0 {phi_r}
+Vdi d_i 0 0
+Bsum u_tilde 0 V=V(u)+V(d_i)
+X1 u_tilde pdot p phi roll_plant
+XL phi_r phi p u attitude_law"""
+
+LATERAL_LOOP = """Vphir phi_r 0 {phi_r}
+Vdi d_i 0 0
+Vdv d_v 0 0
+Vdp d_p 0 0
+Bsum u_tilde 0 V=V(u)+V(d_i)
+X1 u_tilde d_v d_p v p phi lateral_plant
+XL phi_r phi p u attitude_law"""
+
+
+@dataclass
+class SpiceLoopStudy:
+    t: np.ndarray
+    spice: dict          # (plant, case) -> waveform on t (time cases) or complex response on omega
+    python: dict         # the same from python-control
+    omega: np.ndarray
+    library_current: bool
+
+
+def peak_error(a, b):
+    """max |a - b| / max |b|, over the points where ``a`` is defined (not nan)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.nanmax(np.abs(a - b)) / np.max(np.abs(b)))
+
+
+def _tran(deck, vectors, t, name):
+    """ngspice's waveforms on ``t``; nan before its first point (with ``uic`` it writes none at t = 0)."""
+    res = run_deck(deck, [Analysis(f"tran 1m {T_END:g} 0 {TMAX:g} uic", vectors)], name=name)[0]
+    return {v: np.interp(t, res["time"], res[v], left=np.nan) for v in vectors}
+
+
+def _ac(deck, vectors, name):
+    res = run_deck(deck, [Analysis(AC, vectors)], name=name)[0]
+    return 2 * np.pi * np.real(res["frequency"]), {v: res[v] for v in vectors}
+
+
+def spice_loop_study(library=None, model=None):
+    """The committed spice/flight/flight.lib simulated; ``library`` replaces its text (tests), ``model``
+    the lateral model."""
+    model = model or lat.lateral()
+    if library is None:
+        if not netlists.LIBRARY.is_file():
+            raise BioflightError(f"{netlists.LIBRARY}: missing; expected the flight models' netlist library "
+                                 "(`bioflight flight netlists` writes it)")
+        library = netlists.LIBRARY.read_text()
+    lib = library
+    current = lib == netlists.library()
+    t = np.linspace(0.0, T_END, int(round(T_END * 1000)) + 1)
+    sp, py = {}, {}
+    rl = roll.loop()
+    step = "PWL(0 0 1u 1)"
+    # roll: step in phi_r, impulse in d_i (G_A's last canonical state jumps to 1)
+    sp[("roll", "step")] = _tran("\n".join([lib, ROLL_LOOP.format(phi_r=step), OPTIONS]), ["v(phi)"], t,
+                                 "roll_step")["v(phi)"]
+    py[("roll", "step")] = ct.step_response(rl.T, t).outputs
+    n = len(roll.GA_DEN) - 1
+    sp[("roll", "impulse")] = _tran("\n".join([lib, ROLL_LOOP.format(phi_r="0"), f".ic v(x1.xa{n})=1", OPTIONS]),
+                                    ["v(phi)"], t, "roll_impulse")["v(phi)"]
+    py[("roll", "impulse")] = np.squeeze(ct.impulse_response(rl.S_i, t).outputs)
+    # lateral: the same two, all three states
+    nominal = fafb.closed_loop(model, "nominal")
+    states = ["v(v)", "v(p)", "v(phi)"]
+    out = _tran("\n".join([lib, LATERAL_LOOP.format(phi_r=step), OPTIONS]), states, t, "lateral_step")
+    sp[("lateral", "step")] = np.array([out[v] for v in states])
+    py[("lateral", "step")] = np.squeeze(ct.step_response(nominal, t, input=0).outputs)[:3]
+    jump = " ".join(f"v(x1.{x})={float(model.B[i, 0]):.12g}" for i, x in enumerate(("xv", "xp", "xphi"))
+                    if model.B[i, 0] != 0.0)
+    out = _tran("\n".join([lib, LATERAL_LOOP.format(phi_r="0"), f".ic {jump}", OPTIONS]), states, t,
+                "lateral_impulse")
+    sp[("lateral", "impulse")] = np.array([out[v] for v in states])
+    py[("lateral", "impulse")] = np.squeeze(ct.impulse_response(nominal, t, input=1).outputs)[:3]
+    # open plants' frequency responses (AC holds an unstable plant: it solves the linear system at each w)
+    w, res = _ac("\n".join([lib, "Vu u_tilde 0 dc 0 ac 1", "X1 u_tilde pdot p phi roll_plant"]), ["v(pdot)", "v(phi)"],
+                 "roll_ac")
+    sp[("roll", "ac")] = np.array([res["v(pdot)"], res["v(phi)"]])
+    ga = roll.actuator()
+    py[("roll", "ac")] = np.array([np.squeeze(ga(1j * w)), np.squeeze(ga(1j * w)) / (1j * w) ** 2])
+    w2, res = _ac("\n".join([lib, "Vu u 0 dc 0 ac 1", "Vdv d_v 0 0", "Vdp d_p 0 0",
+                             "X1 u d_v d_p v p phi lateral_plant"]), states, "lateral_ac")
+    sp[("lateral", "ac")] = np.array([res[v] for v in states])
+    py[("lateral", "ac")] = np.squeeze(model.system()(1j * w2))[:, 0, :]
+    return SpiceLoopStudy(t, sp, py, w, current)
+
+
+def spice_loop_checks(st):
+    stage = "flight: SPICE loops"
+    refs = {"roll": "(4.56), (4.60)", "lateral": "(4.56), (4.62)"}
+    what = {"step": "a unit step in phi_r, closed loop", "impulse": "a unit impulse in d_i, closed loop",
+            "ac": "the open plant's frequency response from the command, 0.01-1000 rad/s"}
+    out = []
+    for (plant, case), wave in st.spice.items():
+        ref = st.python[(plant, case)]
+        if case == "ac":
+            err = float(np.max(np.abs(wave - ref) / np.abs(ref)))
+            unit, how = "relative", "largest |ngspice - python-control| / |python-control| per frequency"
+        else:
+            err = peak_error(wave, ref)
+            unit, how = "of the peak", "largest |ngspice - python-control| over the peak, every state"
+        out.append(bound_check(f"flight.spice.{plant}.{case}", refs[plant], err, AGREE_PEAK, unit, stage=stage,
+                               note=f"{what[case]}: native-element netlist (spice/flight/flight.lib) in ngspice against "
+                                    f"python-control; {how}"))
+    out.append(bound_check("flight.spice.library_current", "(4.56), (4.60), (4.62)", 0 if st.library_current else 1, 0,
+                           "stale files", stage=stage,
+                           note="spice/flight/flight.lib is what models/flight/netlists.py writes from the models today "
+                                "(`bioflight flight netlists` rewrites it)"))
+    return out
