@@ -155,6 +155,12 @@ def _flight(args):
     loop_checks = spice_loop_checks(loops)
     print("the loops in ngspice against python-control (of the peak): "
           + ", ".join(f"{c.name.split('.', 2)[2]} {c.measured:.1e}" for c in loop_checks[:-1]))
+    from bioflight.analysis.flight.spice_fafb import reduction, spice_fafb_checks, spice_fafb_study
+    sf = spice_fafb_study()
+    red = reduction(sf.spice[("nominal", "pulse")], sf.spice[("fafb", "pulse")], sf.t)
+    print(f"FAFB in ngspice (algebraic loop in behavioural sources): actuator pulse peak -{red['Mp']:.1f} %, norm "
+          f"-{red['e2']:.1f} %")
+    loop_checks += spice_fafb_checks(sf)
     checks = (six_checks + loop_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
               + shape_checks(shapes, fb.k))
     for c in checks:

@@ -123,7 +123,7 @@ def fafb_checks(st):
 
 #: the loop delays of ch. 4.2.2.2 (12-20 ms) and the sensors' filter (the ADXL335 boards' 50 Hz)
 DELAYS_S = (0.012, 0.016, 0.020)
-FILTER_HZ = 50.0
+FILTER_HZ = fafb.SENSOR_POLE_HZ
 GAMMA_MAX = 3.0
 
 

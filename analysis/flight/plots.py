@@ -5,7 +5,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["roll_bode", "roll_poles", "spice_loops"]
+__all__ = ["roll_bode", "roll_poles", "spice_loops", "spice_fafb"]
 
 
 def _figure(width, height):
@@ -73,4 +73,20 @@ def spice_loops(st):
             x.grid(alpha=0.3)
     axes[0, 0].set_ylabel("phi (rad)")
     axes[0, 0].legend(fontsize=7, title="dotted: python-control", title_fontsize=7)
+    return fig
+
+
+def spice_fafb(st):
+    """Roll after the actuator pulse and position after the gust in each loop: ngspice solid, python dotted."""
+    fig = _figure(10, 3.8)
+    axes = fig.subplots(1, 2)
+    colors = {"nominal": "C0", "fafb": "C1", "fafb_lag": "C2"}
+    for ax, case, label in zip(axes, ("pulse", "gust"), ("phi (rad), actuator pulse", "y (m), lateral gust")):
+        for name, color in colors.items():
+            ax.plot(st.t, st.spice[(name, case)], color=color, lw=1.3, label=name.replace("_", " ") + ", ngspice")
+            ax.plot(st.t, st.python[(name, case)], ":", color="k", lw=0.8)
+        ax.set_ylabel(label)
+        ax.set_xlabel("t (s)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, title="dotted: python-control", title_fontsize=7)
     return fig

@@ -42,7 +42,7 @@ Vdi d_i 0 0
 Vdv d_v 0 0
 Vdp d_p 0 0
 Bsum u_tilde 0 V=V(u)+V(d_i)
-X1 u_tilde d_v d_p v p phi lateral_plant
+X1 u_tilde d_v d_p v p phi vdot pdot lateral_plant
 XL phi_r phi p u attitude_law"""
 
 
@@ -114,7 +114,7 @@ def spice_loop_study(library=None, model=None):
     ga = roll.actuator()
     py[("roll", "ac")] = np.array([np.squeeze(ga(1j * w)), np.squeeze(ga(1j * w)) / (1j * w) ** 2])
     w2, res = _ac("\n".join([lib, "Vu u 0 dc 0 ac 1", "Vdv d_v 0 0", "Vdp d_p 0 0",
-                             "X1 u d_v d_p v p phi lateral_plant"]), states, "lateral_ac")
+                             "X1 u d_v d_p v p phi vdot pdot lateral_plant"]), states, "lateral_ac")
     sp[("lateral", "ac")] = np.array([res[v] for v in states])
     py[("lateral", "ac")] = np.squeeze(model.system()(1j * w2))[:, 0, :]
     return SpiceLoopStudy(t, sp, py, w, current)

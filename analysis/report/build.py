@@ -32,6 +32,7 @@ from bioflight.analysis.flight.fafb import (delay_checks, delay_study, fafb_chec
 from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
 from bioflight.analysis.flight.roll import roll_checks, roll_study
 from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
+from bioflight.analysis.flight.spice_fafb import spice_fafb_checks, spice_fafb_study
 from bioflight.analysis.flight.spice_loops import spice_loop_checks, spice_loop_study
 from bioflight.analysis.report.accel import sections as accel_sections
 from bioflight.analysis.report.flight import sections as flight_sections
@@ -132,6 +133,10 @@ def _build(args, out):
         loop_checks = spice_loop_checks(loops)
         v.checks += loop_checks
         found["spice_loops"] = (loops, loop_checks)
+        sfafb = spice_fafb_study()
+        sfafb_checks = spice_fafb_checks(sfafb)
+        v.checks += sfafb_checks
+        found["spice_fafb"] = (sfafb, sfafb_checks)
         found["flight"] = (study, checks)
         found["lateral"] = (lat, lat_checks)
         found["fafb"] = (fb, fb_checks)
@@ -223,6 +228,8 @@ def _sections(doc, v, files, sens, found):
                 flight_sections.fafb_section(*found["fafb"]), "flight-fafb")
         doc.add("The flight models in ngspice: native-element plants and the law (4.56) against python-control",
                 flight_sections.spice_loops_section(*found["spice_loops"]), "flight-spice")
+        doc.add("FAFB in ngspice: the algebraic inner loop (4.40) in behavioural sources, and through a lag",
+                flight_sections.spice_fafb_section(*found["spice_fafb"]), "flight-spice-fafb")
     doc.part("")
     timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
     if "accel" in found:

@@ -19,10 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
+from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
 from bioflight.models.flight import roll
 
-__all__ = ["SHUNT_OHM", "LIBRARY", "state_space_subckt", "roll_plant", "lateral_plant", "attitude_law", "library",
+__all__ = ["SHUNT_OHM", "LIBRARY", "state_space_subckt", "roll_plant", "lateral_plant", "attitude_law", "fafb_inner",
+           "library",
            "write_library"]
 
 SHUNT_OHM = 1e12
@@ -80,11 +82,38 @@ def roll_plant(num=roll.GA_NUM, den=roll.GA_DEN):
 
 
 def lateral_plant(model=None):
-    """(4.62) with table 4.3: inputs u, d_v, d_p; outputs v, p, phi."""
+    """(4.62) with table 4.3: inputs u, d_v, d_p; outputs v, p, phi and what the accelerometers read,
+    M xdot = (vdot, pdot) (4.63), with its feedthrough from u and d."""
     model = model or lat.lateral()
     b = np.hstack([model.B, model.G])
-    return state_space_subckt("lateral_plant", model.A, b, np.eye(3), np.zeros((3, 3)), ["u", "d_v", "d_p"],
-                              ["v", "p", "phi"], ["xv", "xp", "xphi"], "(4.62) with table 4.3, G = -A's block")
+    c = np.vstack([np.eye(3), lat.M @ model.A])
+    d = np.vstack([np.zeros((3, 3)), lat.M @ b])
+    return state_space_subckt("lateral_plant", model.A, b, c, d, ["u", "d_v", "d_p"], ["v", "p", "phi", "vdot", "pdot"],
+                              ["xv", "xp", "xphi"], "(4.62) with table 4.3, G = -A's block; M xdot of (4.63)")
+
+
+def fafb_inner(model=None, filter_hz=None):
+    """(4.40) with K_i = pinv(M B) (4.41): u = u_r - K_i (a - M B u_r), a the accelerometers' (vdot, pdot).
+    Without ``filter_hz`` the loop through the plant's feedthrough is algebraic and ngspice solves it with
+    the rest of the circuit; with it, a passes a first-order lag at that frequency first (two more
+    integrators). Pins u_r, vdot, pdot, u."""
+    model = model or lat.lateral()
+    ki = fafb.gain(model)[0]
+    mb = (lat.M @ model.B)[:, 0]
+    name = "fafb_inner" if filter_hz is None else "fafb_inner_lag"
+    lines = [f"* (4.40), (4.41): K_i = ({_num(ki[0])}, {_num(ki[1])})"
+             + ("" if filter_hz is None else f", the estimate through a {filter_hz:g} Hz pole"),
+             f".subckt {name} u_r vdot pdot u"]
+    read = ["vdot", "pdot"]
+    if filter_hz is not None:
+        wf = 2 * np.pi * filter_hz
+        for x in ("vdot", "pdot"):
+            lines += [f"C{x}f {x}f 0 1", f"R{x}f {x}f 0 {SHUNT_OHM:g}", f"G{x}f_in 0 {x}f {x} 0 {_num(wf)}",
+                      f"G{x}f_self 0 {x}f {x}f 0 {_num(-wf)}"]
+        read = ["vdotf", "pdotf"]
+    terms = " + ".join(f"{_num(k)}*(V({a}) - {_num(m)}*V(u_r))" for k, a, m in zip(ki, read, mb))
+    lines += [f"Bu u 0 V=V(u_r) - ({terms})", f".ends {name}"]
+    return "\n".join(lines)
 
 
 def attitude_law(k1=roll.K1, k2=roll.K2, k3=roll.K3):
@@ -100,7 +129,8 @@ def library():
     head = ["* Flight models of dissertation ch. 4 from native elements (1 F integrators, G and B sources).",
             "* Written by models/flight/netlists.py from models/flight/roll.py and lateral.py:",
             "* do not edit; `bioflight flight netlists` rewrites it, a test keeps it current."]
-    return "\n".join(head + ["", roll_plant(), "", lateral_plant(), "", attitude_law(), ""])
+    return "\n".join(head + ["", roll_plant(), "", lateral_plant(), "", attitude_law(), "", fafb_inner(), "",
+                              fafb_inner(filter_hz=fafb.SENSOR_POLE_HZ), ""])
 
 
 def write_library(path=LIBRARY):

@@ -9,7 +9,7 @@ from bioflight.analysis.flight.roll import AGREE, OMEGA
 from bioflight.analysis.report.html import checks_table, esc, figure_html
 from bioflight.models.flight import roll
 
-__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section", "spice_loops_section"]
+__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section", "spice_loops_section", "spice_fafb_section"]
 
 
 def _poly(c):
@@ -200,4 +200,25 @@ first-order accurate in time. The closed loops' step in phi_r and impulse in d_i
 {AGREE_PEAK:g} of the peak.</p>
 {figure_html(plots.spice_loops(st), "flight loops in ngspice", "closed-loop phi in ngspice and python-control, and "
              "their difference over the peak")}
+{checks_table(checks)}"""
+
+
+def spice_fafb_section(st, checks):
+    """FAFB's inner loop in ngspice, algebraic and lagged (issue 12, item 2)."""
+    from bioflight.analysis.flight.fafb import GUST_S
+    from bioflight.analysis.flight.spice_fafb import PULSE_S, reduction
+    from bioflight.models.flight.fafb import SENSOR_POLE_HZ
+    pulse = reduction(st.spice[("nominal", "pulse")], st.spice[("fafb", "pulse")], st.t)
+    gust = reduction(st.spice[("nominal", "gust")], st.spice[("fafb", "gust")], st.t)
+    return f"""<p>The inner loop (4.40) with K_i = pinv(M B) as one behavioural source in the lateral loop
+(<code>fafb_inner</code> in <code>spice/flight/flight.lib</code>): u = u_r - K_i (M xdot - M B u_r), with M xdot the
+plant's own (vdot, pdot) outputs, which depend on u. ngspice solves that algebraic loop with the rest of the circuit's
+equations, as the python model solves it by hand. A second version (<code>fafb_inner_lag</code>) passes the estimate
+through the sensors' {SENSOR_POLE_HZ:g} Hz pole first. Each loop gets table 4.4's actuator disturbance (a {PULSE_S * 1e3:g}
+ms pulse of unit area: a source cannot be a Dirac impulse) and table 4.5's {GUST_S:g} s, 1 m/s gust; python-control's
+closed loops get the same inputs. From the ngspice waveforms FAFB lowers the roll peak by {pulse['Mp']:.1f} % and its
+norm by {pulse['e2']:.1f} % (flights: 54 %, 48 %), and the gust's position peak by {gust['Mp']:.1f} % and norm by
+{gust['e2']:.1f} % (flights: 81 %, 82 %; <a href="#why-gust-rejection">why they differ</a>).</p>
+{figure_html(plots.spice_fafb(st), "FAFB in ngspice", "nominal, FAFB and FAFB through the sensors' pole, ngspice and "
+             "python-control")}
 {checks_table(checks)}"""

@@ -1,0 +1,37 @@
+"""FAFB in ngspice: the algebraic inner loop in behavioural sources and its lagged form agree with
+python-control's closed loops on the same inputs; a wrong K_i in the netlist fails."""
+
+import pytest
+
+from bioflight.analysis.flight import spice_fafb as study
+from bioflight.models.flight import fafb, lateral as lat, netlists
+
+from check_helpers import verdicts
+
+
+@pytest.fixture(scope="module")
+def honest():
+    return study.spice_fafb_study()
+
+
+def test_every_check_passes_and_the_gust_differs_from_table_4_5(honest):
+    found = study.spice_fafb_checks(honest)
+    assert all(c.passed for c in found), [(c.name, c.measured) for c in found if not c.passed]
+    assert {c.name for c in found if c.agreement == "differs"} == {"flight.spice.fafb.table_4_5.Mp",
+                                                                   "flight.spice.fafb.table_4_5.e2"}
+
+
+def test_the_pulse_reduction_is_near_the_algebraic_half(honest):
+    red = study.reduction(honest.spice[("nominal", "pulse")], honest.spice[("fafb", "pulse")], honest.t)
+    assert red["Mp"] == pytest.approx(100 * (1 - fafb.disturbance_fraction(lat.lateral())), abs=10)
+
+
+def test_a_wrong_inner_gain_in_the_netlist_fails():
+    ki = fafb.gain(lat.lateral())[0][1]
+    text = netlists.library()
+    broken = text.replace(netlists._num(ki), netlists._num(1.5 * ki))
+    assert broken != text
+    v = verdicts(study.spice_fafb_checks(study.spice_fafb_study(library=broken)))
+    assert not v["flight.spice.fafb.fafb.pulse"] and not v["flight.spice.fafb.fafb_lag.pulse"]
+    assert not v["flight.spice.fafb.table_4_4.Mp"]
+    assert v["flight.spice.fafb.nominal.pulse"]
