@@ -161,7 +161,15 @@ def _flight(args):
     print(f"FAFB in ngspice (algebraic loop in behavioural sources): actuator pulse peak -{red['Mp']:.1f} %, norm "
           f"-{red['e2']:.1f} %")
     loop_checks += spice_fafb_checks(sf)
-    checks = (six_checks + loop_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
+    import numpy as np
+    from bioflight.analysis.flight.identify import identify_checks, identify_study
+    ident = identify_study()
+    ident_checks = identify_checks(ident)
+    print(f"output-error identification (seeded, {ident.roll.n} and {ident.lateral.n} runs): sd over runs / CRB")
+    for rn in (ident.roll, ident.lateral):
+        ratios = np.std(rn.estimates, axis=0, ddof=1) / rn.crb
+        print(f"  {rn.model.name}: " + ", ".join(f"{n} {r:.2f}" for n, r in zip(rn.model.names, ratios)))
+    checks = (six_checks + loop_checks + ident_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
               + shape_checks(shapes, fb.k))
     for c in checks:
         print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")
