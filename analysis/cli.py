@@ -169,7 +169,23 @@ def _flight(args):
     for rn in (ident.roll, ident.lateral):
         ratios = np.std(rn.estimates, axis=0, ddof=1) / rn.crb
         print(f"  {rn.model.name}: " + ", ".join(f"{n} {r:.2f}" for n, r in zip(rn.model.names, ratios)))
-    checks = (six_checks + loop_checks + ident_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
+    from bioflight.analysis.flight.indi import FILTER_HZ, indi_checks, indi_study
+    from bioflight.analysis.flight.indi import reductions as indi_reductions
+    ind = indi_study(fb.model)
+    ind_checks = indi_checks(ind)
+    print("FAFB's gain against the delay with the 50 Hz pole, Pade / exact delay: "
+          + "; ".join(f"{1000 * tau:.0f} ms: {b['pade']:.4g} / {b['exact']:.4g}" for tau, b in sorted(ind.boundary.items())))
+    for tau in (0.0,) + tuple(sorted(ind.boundary)):
+        hz = FILTER_HZ if tau else None
+        try:
+            rows = {law: indi_reductions(ind, law, tau, hz)["impulse"]["Mp"] for law in ("indi", "fafb")}
+        except KeyError:
+            continue
+        alpha = {law: ind.disk.get((law, tau, hz), {}).get("rd") for law in ("indi", "fafb")}
+        print(f"  {1000 * tau:.0f} ms{' + 50 Hz' if hz else ''}: impulse peak INDI -{rows['indi']:.1f} %, FAFB "
+              f"-{rows['fafb']:.1f} %; disk margin alpha INDI {alpha['indi'] if alpha['indi'] is None else round(alpha['indi'], 3)}, "
+              f"FAFB {alpha['fafb'] if alpha['fafb'] is None else round(alpha['fafb'], 3)}")
+    checks = (six_checks + loop_checks + ident_checks + ind_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
               + shape_checks(shapes, fb.k))
     for c in checks:
         print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")

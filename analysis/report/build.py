@@ -31,6 +31,7 @@ from bioflight.analysis.flight.fafb import (delay_checks, delay_study, fafb_chec
                                            shape_study)
 from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
 from bioflight.analysis.flight.identify import identify_checks, identify_study
+from bioflight.analysis.flight.indi import indi_checks, indi_study
 from bioflight.analysis.flight.roll import roll_checks, roll_study
 from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
 from bioflight.analysis.flight.spice_fafb import spice_fafb_checks, spice_fafb_study
@@ -38,6 +39,7 @@ from bioflight.analysis.flight.spice_loops import spice_loop_checks, spice_loop_
 from bioflight.analysis.report.accel import sections as accel_sections
 from bioflight.analysis.report.flight import sections as flight_sections
 from bioflight.analysis.report.flight.identify import identify_section
+from bioflight.analysis.report.flight.indi import indi_section
 from bioflight.analysis.report.accel.board import board_section as accel_board_section
 from bioflight.analysis.report.document import Document, check_writable, mark_stale
 from bioflight.analysis.report.ocellar import chain as chain_sections
@@ -139,6 +141,10 @@ def _build(args, out):
         sfafb_checks = spice_fafb_checks(sfafb)
         v.checks += sfafb_checks
         found["spice_fafb"] = (sfafb, sfafb_checks)
+        indi = indi_study(fb.model)
+        indi_checks_ = indi_checks(indi)
+        v.checks += indi_checks_
+        found["indi"] = (indi, indi_checks_)
         ident = identify_study()
         ident_checks = identify_checks(ident)
         v.checks += ident_checks
@@ -232,6 +238,8 @@ def _sections(doc, v, files, sens, found):
             *found["lateral"]), "flight-lateral")
         doc.add("Force feedback and force-adaptive feedback (4.34)-(4.41), tables 4.4 and 4.5",
                 flight_sections.fafb_section(*found["fafb"]), "flight-fafb")
+        doc.add("Beyond the dissertation: FAFB's (gain, delay) region with the accelerometer noise, INDI beside it, "
+                "disk margins", indi_section(*found["indi"]), "flight-indi")
         doc.add("Output-error identification of G_A (4.60) and table 4.3 from simulated doublet flights",
                 identify_section(*found["identify"]), "flight-identify")
         doc.add("The flight models in ngspice: native-element plants and the law (4.56) against python-control",
