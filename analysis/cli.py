@@ -185,7 +185,15 @@ def _flight(args):
         print(f"  {1000 * tau:.0f} ms{' + 50 Hz' if hz else ''}: impulse peak INDI -{rows['indi']:.1f} %, FAFB "
               f"-{rows['fafb']:.1f} %; disk margin alpha INDI {alpha['indi'] if alpha['indi'] is None else round(alpha['indi'], 3)}, "
               f"FAFB {alpha['fafb'] if alpha['fafb'] is None else round(alpha['fafb'], 3)}")
-    checks = (six_checks + loop_checks + ident_checks + ind_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
+    from bioflight.analysis.flight import ocellar_loop as ol
+    oloop = ol.ocellar_loop_study()
+    oloop_checks = ol.ocellar_loop_checks(oloop)
+    print(f"the ocellar board in the roll loop (ngspice, {ol.N_TRIALS} noisy trials each; table 4.1 in brackets):")
+    for c in ol.DAMPED:
+        m = ol.metrics(oloop.t, oloop.trials[c])
+        print(f"  {c:10s} Mp {m['Mp']:.3g} ({ol.TABLE_4_1[c]['Mp']:g}) deg, ts {m['ts']:.3g} ({ol.TABLE_4_1[c]['ts']:g}) s, "
+              f"var {m['var']:.3g} ({ol.TABLE_4_1[c]['var']:g}) deg^2")
+    checks = (six_checks + loop_checks + ident_checks + ind_checks + oloop_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
               + shape_checks(shapes, fb.k))
     for c in checks:
         print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")

@@ -5,7 +5,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-__all__ = ["roll_bode", "roll_poles", "spice_loops", "spice_fafb"]
+__all__ = ["roll_bode", "roll_poles", "spice_loops", "spice_fafb", "ocellar_loop_trials"]
 
 
 def _figure(width, height):
@@ -89,4 +89,21 @@ def spice_fafb(st):
         ax.set_xlabel("t (s)")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, title="dotted: python-control", title_fontsize=7)
+    return fig
+
+
+def ocellar_loop_trials(st):
+    """Fig. 4.2/4.3 of the model: each damped configuration's trials in ngspice, their band and mean."""
+    fig = _figure(10, 4.0)
+    ax = fig.subplots()
+    colors = {"gyro": "C0", "ocelli": "C1", "ocelli_of": "C2"}
+    for c, color in colors.items():
+        deg = np.degrees(st.trials[c])
+        ax.fill_between(st.t, deg.min(axis=0), deg.max(axis=0), color=color, alpha=0.2, lw=0)
+        ax.plot(st.t, deg.mean(axis=0), color=color, lw=1.5, label=f"{c.replace('_', '-')}: mean of {len(deg)}")
+    ax.axhspan(-2, 2, color="0.85", zorder=0)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("phi (deg)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, title="band: the trials' extremes; grey: +-2 deg", title_fontsize=7)
     return fig

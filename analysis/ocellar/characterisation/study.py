@@ -63,7 +63,7 @@ from bioflight.analysis.devices.tsl14s import photoreceptor
 from bioflight.analysis.ocellar.values import cm_inputs, pitch_amp, pitch_inv, roll_amp, stage_of
 from bioflight.analysis.ocellar.rate_scale import analytic_scale
 
-__all__ = ["CircuitPrediction", "phasor", "segment_phasors", "transfer_estimate", "pwl_factor",
+__all__ = ["CircuitPrediction", "roll_table_extent", "phasor", "segment_phasors", "transfer_estimate", "pwl_factor",
            "cosine_fit", "abs_cosine_fit", "scene_gains", "chirp_analysis", "sine_analysis",
            "surface_analysis", "preferred_axis_analysis", "lead_analysis", "scale_analysis",
            "characterisation_checks", "coherent_band", "welch_tiled_duration", "headroom", "Settings", "Tolerances",
@@ -710,6 +710,15 @@ def _say(progress, t0, text):
         print(f"[characterisation {time.perf_counter() - t0:6.1f} s] {text}", file=sys.stderr, flush=True)
 
 
+def roll_table_extent(settings):
+    """The roll table's half-range (rad): the largest roll of any stimulus, plus 0.2 deg. The roll loop
+    of the flight part asks for the same table, so that it reads the same cached render."""
+    rad = math.radians
+    st = settings
+    return max([rad(a) for a in st.surface_amplitudes_deg] + [rad(st.chirp_angle_limit_deg), rad(st.sine_amplitude_deg),
+                                                             rad(st.scale_amplitude_deg)]) + rad(0.2)
+
+
 def characterise(chain=None, progress=True, settings=None, viewpoint=None, gyro=None, workers=2,
                  tolerances=None):
     """Run the open-loop characterisation of ch. 3.2 on ``chain`` (default the stage netlists).
@@ -737,9 +746,7 @@ def characterise(chain=None, progress=True, settings=None, viewpoint=None, gyro=
     surface_m = [mo.stepped_sines(rad(a), st.surface_omegas) for a in st.surface_amplitudes_deg]
     pa_m = mo.azimuth_sweep(rad(st.pa_amplitude_deg), st.pa_omega, [rad(a) for a in st.pa_azimuths_deg])
 
-    roll_max = max([rad(a) for a in st.surface_amplitudes_deg] + [rad(st.chirp_angle_limit_deg),
-                                                                   rad(st.sine_amplitude_deg), rad(st.scale_amplitude_deg)])
-    roll_table, _ = vp.table(0.0, roll_max + rad(0.2), ch)
+    roll_table, _ = vp.table(0.0, roll_table_extent(st), ch)
     say(f"roll table: {roll_table.beta.size} poses, +-{math.degrees(roll_table.beta_max):.1f} deg")
     for a in st.pa_azimuths_deg:
         vp.table(rad(a), rad(st.pa_amplitude_deg) + rad(0.2), ch)

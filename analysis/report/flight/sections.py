@@ -9,7 +9,7 @@ from bioflight.analysis.flight.roll import AGREE, OMEGA
 from bioflight.analysis.report.html import checks_table, esc, figure_html
 from bioflight.models.flight import roll
 
-__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section", "spice_loops_section", "spice_fafb_section"]
+__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section", "spice_loops_section", "spice_fafb_section", "ocellar_loop_section"]
 
 
 def _poly(c):
@@ -221,4 +221,41 @@ norm by {pulse['e2']:.1f} % (flights: 54 %, 48 %), and the gust's position peak 
 {gust['e2']:.1f} % (flights: 81 %, 82 %; <a href="#why-gust-rejection">why they differ</a>).</p>
 {figure_html(plots.spice_fafb(st), "FAFB in ngspice", "nominal, FAFB and FAFB through the sensors' pole, ngspice and "
              "python-control")}
+{checks_table(checks)}"""
+
+
+def ocellar_loop_section(st, checks):
+    """The ocellar board flying in the roll loop, table 4.1 (issue 12, item 3)."""
+    from bioflight.analysis.flight import ocellar_loop as ol
+    from bioflight.models.flight import damping
+    mine = {c: ol.metrics(st.t, st.trials[c]) for c in ol.DAMPED}
+    head = "".join(f"<th>{m}</th>" for m in ol.METRIC_UNITS)
+    rows = "".join(f"<tr><td class=l>{c.replace('_', '-')}</td>"
+                   + "".join(f"<td>{mine[c][m]:.3g} <span class=muted>({ol.TABLE_4_1[c][m]:g})</span></td>"
+                             for m in ol.METRIC_UNITS) + "</tr>" for c in ol.DAMPED)
+    poles = ", ".join(f"{p.real:.3g}{p.imag:+.3g}j" for p in st.undamped_poles if p.real > 0)
+    s = st.setup
+    return f"""<p>Table 4.1's flights in ngspice: one deck holds the ocellar board's own exported netlist, the roll
+plant of <code>spice/flight/flight.lib</code> (G_A (4.60), G_P = 1/s^2) and the law, with the roll angle setting
+each photodiode's irradiance through the characterisation's scene table (an XSPICE <code>pwl</code> per photodiode).
+The D term is the gyro model, the board's p_hat over its rate scale in this scene ({s.scale:.4g} V per rad/s: the
+characterisation's, "normalised" as ch. 4.1.1 says), or (4.1) with f_c = {damping.FC:g} and an optic-flow model that
+lags {damping.OF_LAG_DEG:g} deg at {damping.OF_LAG_OMEGA:g} rad/s (a first-order low-pass at
+{damping.of_corner():.3g} rad/s; an assumption read off fig. 3.10). The law is (4.56)'s P and D gains (the text's
+integral gain is not given). The actuator impulse is a {ol.PULSE_S * 1e3:g} ms pulse of {s.amplitude:.4g} counts,
+sized so that the gyro loop's model peaks at table 4.1's {ol.TABLE_4_1['gyro']['Mp']:g} deg; the other peaks are
+predictions. Each trial draws (seeded) a {ol.FLICKER_HZ:g} Hz flicker of depth {ol.FLICKER_DEPTH:g} with a random
+phase, white luminance noise of relative sd {ol.LUMINANCE_NOISE:g} per photodiode and the gyro's rate noise (the
+sizes are assumptions).</p>
+<p>Every trial is run twice: in ngspice, and by a second route in python that holds the same linear parts exactly and
+reads the same scene table at each sample; they agree within the checks' limits, and without noise, with the scene's
+small-signal line in place of its table, the board in ngspice agrees with its own equations ((3.3), (3.5), the TSL14S
+pole). Without a D term the loop is unstable (poles {esc(poles)}), where the text calls it marginally stable.</p>
+<table><tr><th class=l>D term ({len(next(iter(st.trials.values())))} trials)</th>{head}</tr>{rows}</table>
+<p class=muted>ngspice, and in brackets table 4.1. MSE over the {ol.T_END - ol.T_IMPULSE:g} s after the impulse,
+MSE_tr over its first {ol.T_TRANSIENT:g} s, MSE_ss the rest, all of the mean trajectory (deg^2); var about the mean
+(deg^2); Mp of the mean trajectory (deg); ts into +-{ol.SETTLE_DEG:g} deg (s). <a href="#why-table-4-1">Why the
+numbers and two of the rankings differ</a>.</p>
+{figure_html(plots.ocellar_loop_trials(st), "table 4.1 in ngspice", "roll after the actuator impulse: the trials' band "
+             "and mean per D term")}
 {checks_table(checks)}"""

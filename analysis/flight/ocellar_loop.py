@@ -1,0 +1,468 @@
+"""The ocellar board flying in the roll loop, in ngspice (issue 12, item 3): table 4.1's four
+D-term configurations.
+
+One deck per trial holds the board's own exported netlist (``analysis.ocellar.board.board_chain4``),
+the 1-DOF roll plant of ``spice/flight/flight.lib`` (G_A (4.60), G_P = 1/s^2), the scene and the law:
+
+* **Scene.** The roll angle phi (a node, rad) sets each photodiode's irradiance through an XSPICE
+  ``pwl`` table: the characterisation's roll table (``AxisTable`` of the procedural scene at the
+  open viewpoint, the same cached render), every :data:`TABLE_STRIDE`-th pose.
+* **Noise** (seeded, one file per trial read by an XSPICE ``filesource`` at :data:`NOISE_RATE`):
+  the room's mains flicker, a :data:`FLICKER_HZ` modulation of depth :data:`FLICKER_DEPTH` common to
+  the four photodiodes with a random phase per trial, white luminance noise of relative sd
+  :data:`LUMINANCE_NOISE` per photodiode, and the gyro's rate noise (the MPU-6000's 0.005 deg/s/rtHz
+  over the sample rate's Nyquist band). These sizes are assumptions (the text names strobing lights
+  and the motion-capture strobes as the ocelli's noise, without numbers).
+* **D term** (ch. 4.1.1): none, the gyro model, the board's p_hat divided by its rate scale (the
+  characterisation's, V per rad/s in this scene), or (4.1) with f_c = 0.89 and the optic-flow model
+  (``models.flight.damping``).
+* **Law.** (4.56)'s gains with the D term from the sensor, u = -K3 (K1 phi + K2 D) (phi_r = 0; the
+  text's integral term is not given and is left out), plus the actuator impulse d_i: a rectangle of
+  :data:`PULSE_S` (three loop cycles) whose height is set so that the gyro loop's python model peaks at
+  table 4.1's 18.8 deg; the other configurations' peaks are then predictions.
+
+The same loops are built in python-control with the sensors' linear models (the board's from its
+component values, ``models.flight.damping.ocelli_tf``); they are the independent expectation.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import control as ct
+import numpy as np
+
+from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check, versus_text
+from bioflight.analysis.tools.ngspice import Analysis, run_deck
+from bioflight.models.flight import damping, netlists, roll
+
+__all__ = ["CONFIGS", "TABLE_4_1", "N_TRIALS", "T_END", "T_IMPULSE", "PULSE_S", "FLICKER_HZ", "FLICKER_DEPTH",
+           "LUMINANCE_NOISE", "GYRO_NOISE", "LoopSetup", "loop_setup", "python_loop", "metrics", "OcellarLoopStudy",
+           "ocellar_loop_study", "ocellar_loop_checks", "SETTLE_DEG"]
+
+CONFIGS = ("undamped", "gyro", "ocelli", "ocelli_of")
+#: table 4.1: MSE, MSE_tr, MSE_ss (deg^2), variance (deg^2), mean peak (deg), mean settling time (s)
+TABLE_4_1 = {"gyro": {"MSE": 0.398, "MSE_tr": 1.51, "MSE_ss": 0.031, "var": 0.249, "Mp": 18.8, "ts": 28.1},
+             "ocelli": {"MSE": 0.393, "MSE_tr": 1.30, "MSE_ss": 0.093, "var": 0.678, "Mp": 17.6, "ts": 48.1},
+             "ocelli_of": {"MSE": 0.565, "MSE_tr": 2.01, "MSE_ss": 0.088, "var": 0.902, "Mp": 21.0, "ts": 18.9}}
+N_TRIALS = 10
+SEED = 41
+T_END = 10.0
+T_IMPULSE = 1.0
+#: three loop cycles of 16 ms (the middle of ch. 4.2.2.2's 12-20 ms)
+PULSE_S = 0.048
+EDGE_S = 0.001
+#: the transient part of the metrics: this long after the impulse; the rest is the steady state
+T_TRANSIENT = 3.0
+#: table 4.1's settling band
+SETTLE_DEG = 2.0
+FLICKER_HZ = 100.0
+FLICKER_DEPTH = 0.05
+LUMINANCE_NOISE = 0.01
+#: MPU-6000 rate noise density, deg/s/rtHz (datasheet), sampled at NOISE_RATE
+GYRO_NOISE_DENSITY = 0.005
+#: the white noises are drawn at this rate (their band, 125 Hz, is far above the loop's 3 Hz; every
+#: sample is a breakpoint ngspice must step to, so a faster draw only costs time); the flicker is a sine
+NOISE_RATE = 250.0
+#: the grid the results are read on
+GRID_RATE = 1000.0
+GYRO_NOISE = math.radians(GYRO_NOISE_DENSITY) * math.sqrt(NOISE_RATE / 2)
+TABLE_STRIDE = 10
+TMAX = 5e-4
+SMALL_PEAK_DEG = 3.0
+
+
+@dataclass
+class LoopSetup:
+    chain: object
+    table: object                 # AxisTable (roll)
+    prediction: object            # CircuitPrediction of the chain
+    gains: np.ndarray             # uW/cm^2 per rad of roll per channel, small signal
+    scale: float                  # V of p_hat per rad/s
+    amplitude: float = 0.0        # d_i pulse height (counts)
+    sensors: dict = field(default_factory=dict)   # config -> python-control phi -> D
+
+
+def loop_setup(chain=None, viewpoint=None):
+    from bioflight.analysis.ocellar.board import board_chain4
+    from bioflight.analysis.ocellar.characterisation import sensor_loop as sl
+    from bioflight.analysis.ocellar.characterisation.study import CircuitPrediction, Settings, roll_table_extent
+    chain = chain or board_chain4()
+    vp = viewpoint or sl.open_viewpoint()
+    settings = Settings()
+    table, _ = vp.table(0.0, roll_table_extent(settings), chain.channels)
+    prediction = CircuitPrediction.from_chain(chain)
+    gains = table.describing_gain(math.radians(settings.scale_amplitude_deg))
+    ch = list(chain.channels)
+    k = float((gains[ch.index("left")] - gains[ch.index("right")]) / 2)
+    scale = float(prediction.scale(k)[0])
+    setup = LoopSetup(chain, table, prediction, np.asarray(gains, dtype=float), scale)
+    oc = damping.ocelli_tf(prediction, gains, scale)
+    of = damping.optic_flow_tf()
+    setup.sensors = {"undamped": ct.ss([], [], [], [[0.0]]), "gyro": ct.ss(damping.gyro_tf()), "ocelli": oc,
+                     "ocelli_of": ct.parallel(damping.FC * oc, (1 - damping.FC) * ct.ss(of))}
+    peak = np.max(np.abs(_pulse_response(python_loop(setup, "gyro"), 1.0)[1]))
+    setup.amplitude = math.radians(TABLE_4_1["gyro"]["Mp"]) / peak
+    return setup
+
+
+def python_loop(setup, config):
+    """d_i -> phi with the D term's sensor model: G / (1 + G K3 (K1 + K2 D)), G = G_A / s^2."""
+    g = ct.series(ct.ss(roll.actuator()), ct.ss(ct.tf([1.0], [1.0, 0.0, 0.0])))
+    law = ct.parallel(ct.ss([], [], [], [[roll.K3 * roll.K1]]), roll.K3 * roll.K2 * setup.sensors[config])
+    return ct.feedback(g, law)
+
+
+def _times(rate=GRID_RATE):
+    return np.arange(int(round(T_END * rate)) + 1) / rate
+
+
+def _pulse_points(amplitude):
+    t0 = T_IMPULSE
+    return [(0.0, 0.0), (t0, 0.0), (t0 + EDGE_S, amplitude), (t0 + PULSE_S - EDGE_S, amplitude),
+            (t0 + PULSE_S, 0.0)]
+
+
+def _pulse_response(system, amplitude, t=None):
+    t = _times() if t is None else t
+    pts = _pulse_points(amplitude)
+    u = np.interp(t, [p[0] for p in pts], [p[1] for p in pts], right=0.0)
+    return t, np.asarray(ct.forced_response(system, t, u).outputs)
+
+
+def metrics(t, trials):
+    """Table 4.1's metrics of a set of roll trajectories (rad, rows = trials) after the impulse: the mean
+    trajectory's MSE, MSE_tr (first T_TRANSIENT s), MSE_ss (the rest), the variance about the mean, the
+    mean trajectory's peak and its settling time into +-SETTLE_DEG (s after the impulse), in degrees."""
+    deg = np.degrees(np.atleast_2d(trials))
+    after = t >= T_IMPULSE
+    mean = deg.mean(axis=0)
+    tr = after & (t < T_IMPULSE + T_TRANSIENT)
+    ss = t >= T_IMPULSE + T_TRANSIENT
+    outside = np.nonzero(after & (np.abs(mean) > SETTLE_DEG))[0]
+    ts = float(t[outside[-1]] - T_IMPULSE) if outside.size else 0.0
+    return {"MSE": float(np.mean(mean[after] ** 2)), "MSE_tr": float(np.mean(mean[tr] ** 2)),
+            "MSE_ss": float(np.mean(mean[ss] ** 2)),
+            "var": float(np.mean((deg[:, after] - mean[after]) ** 2)) if deg.shape[0] > 1 else 0.0,
+            "Mp": float(np.max(np.abs(mean[after]))), "ts": ts, "settled": bool(outside.size == 0 or
+                                                                                   outside[-1] < len(t) - 1)}
+
+
+def _num(x):
+    return f"{float(x):.9g}"
+
+
+D_TERMS = {"undamped": "0", "gyro": "V(d_gyro)", "ocelli": "V(d_oc)",
+           "ocelli_of": f"{damping.FC:g}*V(d_oc) + {1 - damping.FC:.6g}*V(d_of)"}
+
+
+def deck(setup, config, noise_file, amplitude=None, library=None, flicker_phase=0.0, flicker=True,
+         linear_scene=False):
+    """The closed loop's netlist for one trial; ``linear_scene`` replaces the scene's table by its
+    small-signal line E_i(0) + g_i phi (the board's own check against its equations)."""
+    amplitude = setup.amplitude if amplitude is None else amplitude
+    lib = library if library is not None else netlists.LIBRARY.read_text()
+    tab = setup.table
+    beta = tab.beta[::TABLE_STRIDE]
+    if linear_scene:
+        beta = np.array([tab.beta[0], tab.beta[-1]])
+    lines = [f"* the ocellar board in the roll loop: {config}", setup.chain.text, lib, damping.gyro_subckt(),
+             damping.optic_flow_subckt()]
+    for k, ch in enumerate(setup.chain.channels):
+        e = tab.irradiance[::TABLE_STRIDE, k]
+        if linear_scene:
+            e = np.interp(0.0, tab.beta, tab.irradiance[:, k]) + setup.gains[k] * beta
+        lines += [f"Ascene_{ch} %v(phi) %v(e_{ch}) scene_{ch}",
+                  f".model scene_{ch} pwl(x_array=[{' '.join(_num(b) for b in beta)}] "
+                  f"y_array=[{' '.join(_num(v) for v in e)}] input_domain=1e-4 fraction=TRUE)",
+                  f"Blight_{ch} light_{ch} 0 V=V(e_{ch})*(1+V(flick)+V(nl_{ch}))"]
+    ports = " ".join(f"nl_{ch} 0" for ch in setup.chain.channels) + " ngyro 0"
+    n = len(setup.chain.channels) + 1
+    depth = FLICKER_DEPTH if flicker else 0.0
+    # SIN's phase is in degrees; sin(2 pi f t + phase)
+    lines += [f"Vflick flick 0 SIN(0 {_num(depth)} {_num(FLICKER_HZ)} 0 0 {_num(math.degrees(flicker_phase))})",
+              f"Anoise %vd([{ports}]) noise_table",
+              f'.model noise_table filesource (file="{noise_file}" amploffset=[{" ".join(["0"] * n)}] '
+              f'amplscale=[{" ".join(["1"] * n)}] timeoffset=0 timescale=1 timerelative=false amplstep=false)',
+              "X1 u_tilde pdot p phi roll_plant",
+              "Xgy p gyro_raw gyro_rate",
+              "Bgyro d_gyro 0 V=V(gyro_raw)+V(ngyro)",
+              "Xof p d_of optic_flow",
+              f"Eoc d_oc 0 {setup.chain.nodes['p_hat']} {setup.chain.nodes['vref']} {_num(1 / setup.scale)}",
+              f"Bd d 0 V={D_TERMS[config]}",
+              f"Bu u 0 V=-{_num(roll.K3)}*({_num(roll.K1)}*V(phi) + {_num(roll.K2)}*V(d))",
+              "Vdi d_i 0 PWL(" + " ".join(f"{_num(a)} {_num(b)}" for a, b in _pulse_points(amplitude)) + ")",
+              "Bsum u_tilde 0 V=V(u)+V(d_i)"]
+    return "\n".join(lines)
+
+
+def noise_table(seed, channels, quiet=False):
+    """(times, columns, flicker phase): per-photodiode relative luminance noise and the gyro's rate noise
+    at NOISE_RATE, and the flicker's phase (rad), from ``numpy.random.default_rng(seed)``; zeros when
+    ``quiet``."""
+    t = _times(NOISE_RATE)
+    rng = np.random.default_rng(seed)
+    cols = np.zeros((len(t), len(channels) + 1))
+    phase = 0.0
+    if not quiet:
+        phase = float(rng.uniform(0, 2 * math.pi))
+        cols[:, :-1] = rng.normal(0.0, LUMINANCE_NOISE, (len(t), len(channels)))
+        cols[:, -1] = rng.normal(0.0, GYRO_NOISE, len(t))
+    return t, cols, phase
+
+
+def run_trial(setup, config, seed, quiet=False, amplitude=None, library=None, linear_scene=False):
+    """phi(t) (rad) on the 1 kHz grid of one trial."""
+    t, cols, phase = noise_table(seed, setup.chain.channels, quiet)
+    with tempfile.TemporaryDirectory(prefix="bioflight-oloop-") as work:
+        path = Path(work) / "noise.txt"
+        np.savetxt(path, np.column_stack([t, cols]), fmt="%.9g")
+        text = deck(setup, config, path, amplitude, library, phase, not quiet, linear_scene)
+        res = run_deck(text, [Analysis(f"tran 1m {T_END:g} 0 {TMAX:g}", ["v(phi)"])], name=f"oloop_{config}",
+                       keep_dir=work)[0]
+    tt, first = np.unique(np.real(res["time"]), return_index=True)
+    grid = _times()
+    return np.interp(grid, tt, np.real(res["v(phi)"])[first])
+
+
+@dataclass
+class OcellarLoopStudy:
+    setup: LoopSetup
+    t: np.ndarray
+    trials: dict            # config -> (n_trials, len(t)) phi in ngspice, rad (damped configurations)
+    second: dict            # the same trials by the second route (python_nonlinear_trial)
+    quiet: dict             # 'gyro' -> ngspice noise-free; 'ocelli_linear' -> ngspice, the scene's small-signal line
+    quiet_python: dict      # the same from python-control's linear loops
+    undamped_poles: np.ndarray
+    undamped_routh: int
+    python: dict = field(default_factory=dict)    # config -> python-control's noise-free linear response
+
+
+DAMPED = tuple(c for c in CONFIGS if c != "undamped")
+
+
+def _seed(config, k):
+    return SEED + 100 * DAMPED.index(config) + k
+
+
+def ocellar_loop_study(setup=None, n_trials=N_TRIALS, workers=2, library=None, second=None):
+    """The trials in ngspice (``workers`` at a time) and, meanwhile, the same trials by the second
+    route; ``second`` replaces that route (tests)."""
+    setup = setup or loop_setup()
+    second = second or python_nonlinear_trial
+    t = _times()
+    jobs = [(c, _seed(c, k), False, None, False) for c in DAMPED for k in range(n_trials)]
+    jobs += [("gyro", 0, True, None, False), ("ocelli", 0, True, None, True)]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(run_trial, setup, c, seed, quiet, amp, library, lin) for c, seed, quiet, amp, lin in jobs]
+        other = {c: np.array([second(setup, c, _seed(c, k), rate=SECOND_RATE) for k in range(n_trials)])
+                 for c in DAMPED}
+        runs = [f.result() for f in futures]
+    trials = {c: np.array(runs[i * n_trials:(i + 1) * n_trials]) for i, c in enumerate(DAMPED)}
+    quiet = {"gyro": runs[-2], "ocelli_linear": runs[-1]}
+    quiet_python = {"gyro": python_trial(setup, "gyro", 0, quiet=True),
+                    "ocelli_linear": python_trial(setup, "ocelli", 0, quiet=True)}
+    python = {c: python_trial(setup, c, 0, quiet=True) for c in DAMPED}
+    char = roll.characteristic_polynomial(roll.K1, 0.0, roll.K3)
+    return OcellarLoopStudy(setup, t, trials, other, quiet, quiet_python,
+                            np.asarray(ct.poles(python_loop(setup, "undamped"))), roll.routh_sign_changes(char), python)
+
+
+#: the second route's hold rate (its agreement with ngspice is the same at 2 and 10 kHz)
+SECOND_RATE = 2000.0
+#: ngspice against the linear loops, noise-free: the trapezoidal error at TMAX on the 18 rad/s mode,
+#: (w h)^2 / 12 = 7e-6 per step, grows over the lightly damped transient's ~30 cycles to ~2e-4
+AGREE_QUIET = 1e-3
+#: ngspice against the second route, trial by trial (the same budget; the route's hold adds less)
+AGREE_TRIALS = 1e-3
+#: table 4.1's numbers against ours: "agrees" within this share (the text's are flight means of 10)
+TEXT_REL = 0.2
+METRIC_UNITS = {"MSE": "deg^2", "MSE_tr": "deg^2", "MSE_ss": "deg^2", "var": "deg^2", "Mp": "deg", "ts": "s"}
+
+
+def _rank(values):
+    return " < ".join(sorted(values, key=values.get))
+
+
+def ocellar_loop_checks(st):
+    stage = "flight: ocelli in the loop"
+    out = []
+    for key, what in (("gyro", "the gyro-damped loop, noise-free: ngspice (the board's netlist in the deck, unused) "
+                                "against python-control"),
+                      ("ocelli_linear", "the ocelli-damped loop, noise-free, with the scene's small-signal line: the "
+                                        "board's exported netlist in ngspice against its equations ((3.3), (3.5), the "
+                                        "TSL14S pole) in python-control")):
+        out.append(bound_check(f"flight.ocellar_loop.{key}.vs_equations", "(4.56), (4.60), (3.3)",
+                               _peak_error(st.quiet[key], st.quiet_python[key]), AGREE_QUIET, "of the peak", stage=stage,
+                               note=what))
+    beta_max = float(st.setup.table.beta_max)
+    worst = max(float(np.max(np.abs(x))) for x in st.trials.values())
+    out.append(bound_check("flight.ocellar_loop.scene_range", "ch. 3.2", worst, beta_max, "rad", stage=stage,
+                           note="largest |phi| of any trial against the scene table's half-range (beyond it the "
+                                "table would extrapolate)"))
+    mine = {c: metrics(st.t, st.trials[c]) for c in DAMPED}
+    ref = {c: metrics(st.t, st.second[c]) for c in DAMPED}
+    for c in DAMPED:
+        err = max(_peak_error(a, b) for a, b in zip(st.trials[c], st.second[c]))
+        out.append(bound_check(f"flight.ocellar_loop.{c}.trials_two_ways", "table 4.1", err, AGREE_TRIALS, "of the peak",
+                               stage=stage,
+                               note=f"{len(st.trials[c])} noisy trials, each in ngspice against the second route (the "
+                                    "linear parts held exactly at 2 kHz, the scene's table on each sample)"))
+        peak = mine[c]["Mp"]
+        dev = AGREE_TRIALS * peak
+        for m, unit in METRIC_UNITS.items():
+            # each sample may move by dev: a mean square by 2 dev rms, a variance (two trajectories' difference)
+            # by 4 dev sd, relative to themselves
+            if m in ("MSE", "MSE_tr", "MSE_ss"):
+                tol, check = 2 * dev / max(math.sqrt(ref[c][m]), dev), relative_check
+            elif m == "var":
+                tol, check = 4 * dev / max(math.sqrt(ref[c][m]), dev), relative_check
+            elif m == "Mp":
+                tol, check = AGREE_TRIALS, relative_check
+            else:
+                tol, check = 0.05, absolute_check
+            text = TABLE_4_1[c][m]
+            out.append(check(f"flight.ocellar_loop.{c}.{m}", "table 4.1", mine[c][m], ref[c][m], tol, unit,
+                             stage=stage, **versus_text(text, measured=mine[c][m], rel=TEXT_REL,
+                                                        explained_by="table-4-1"),
+                             note=f"{_LABEL[m]} of the {len(st.trials[c])} trials in ngspice against the second route's"))
+    for m in ("Mp", "ts", "var"):
+        order, expected = _rank({c: mine[c][m] for c in DAMPED}), _rank({c: ref[c][m] for c in DAMPED})
+        text = _rank({c: TABLE_4_1[c][m] for c in DAMPED})
+        out.append(absolute_check(f"flight.ocellar_loop.rank.{m}", "table 4.1", 0 if order == expected else 1, 0, 0,
+                                  "orderings differing", stage=stage,
+                                  **versus_text(f"table 4.1: {text}", agreement="agrees" if order == text else "differs",
+                                                explained_by="table-4-1"),
+                                  note=f"the configurations ordered by {_LABEL[m]}: ngspice {order}; second route "
+                                       f"{expected}"))
+    rhp = int(np.sum(st.undamped_poles.real > 0))
+    out.append(absolute_check("flight.ocellar_loop.undamped.rhp_poles", "table 4.1, (4.60)", rhp, st.undamped_routh, 0,
+                              "poles", stage=stage,
+                              **versus_text("the undamped PI control yields a marginally stable closed-loop system",
+                                            agreement="differs" if rhp else "agrees", explained_by="undamped-loop"),
+                              note="right-half-plane poles of the loop without its D term (G_A (4.60), K1 K3 alone), "
+                                   "python-control's against the Routh array of s^2 d_A + K1 K3 n_A"))
+    return out
+
+
+_LABEL = {"MSE": "the mean trajectory's mean-squared error", "MSE_tr": "its transient part's",
+          "MSE_ss": "its steady part's", "var": "the variance about the mean trajectory", "Mp": "the mean trajectory's "
+          "peak", "ts": "the mean trajectory's settling time into +-2 deg"}
+
+
+def _peak_error(a, b):
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
+
+
+def _noise_path(setup, config):
+    """python-control systems from each noise to the D term: (per-photodiode relative luminance noise,
+    gyro noise). The luminance noise n_i moves irradiance i by E_i(0) n_i."""
+    pred = setup.prediction
+    wp = 2 * math.pi * pred.sensor.fp
+    e0 = [float(np.interp(0.0, setup.table.beta, setup.table.irradiance[:, k])) for k in range(len(pred.channels))]
+    from bioflight.models.ocellar import bandpass as bp
+    per = [ct.series(ct.ss(ct.tf([wp], [1.0, wp])), ct.ss(bp.transfer_function(stage)))
+           * (float(pred.matrix[0, i]) * pred.sensor.re * e0[i] / setup.scale) for i, stage in enumerate(pred.stages)]
+    weight = {"undamped": (0.0, 0.0), "gyro": (0.0, 1.0), "ocelli": (1.0, 0.0), "ocelli_of": (damping.FC, 0.0)}[config]
+    return per, weight
+
+
+def python_trial(setup, config, seed, quiet=False, amplitude=None, rate=10000.0):
+    """phi(t) (rad) on the 1 kHz grid of the python linear model with the trial's own noise (the same
+    draws as :func:`run_trial`), the noise paths simulated at ``rate``."""
+    amplitude = setup.amplitude if amplitude is None else amplitude
+    fine = _times(rate)
+    tn, cols, phase = noise_table(seed, setup.chain.channels, quiet)
+    per, (w_oc, w_gy) = _noise_path(setup, config)
+    d_noise = np.zeros_like(fine)
+    if not quiet:
+        flick = FLICKER_DEPTH * np.sin(2 * math.pi * FLICKER_HZ * fine + phase)
+        if w_oc:
+            for i, sys in enumerate(per):
+                drive = flick + np.interp(fine, tn, cols[:, i])
+                d_noise += w_oc * np.asarray(ct.forced_response(sys, fine, drive).outputs)
+        if w_gy:
+            d_noise += w_gy * np.interp(fine, tn, cols[:, -1])
+    pts = _pulse_points(amplitude)
+    d_i = np.interp(fine, [p[0] for p in pts], [p[1] for p in pts], right=0.0)
+    phi = np.asarray(ct.forced_response(python_loop(setup, config), fine, d_i - roll.K3 * roll.K2 * d_noise).outputs)
+    return np.interp(_times(), fine, np.squeeze(phi))
+
+
+def _linear_part(setup, config):
+    """Everything but the scene, as one python-control system: inputs the four irradiances (uW/cm^2),
+    d_i and the gyro noise; output phi. The ocelli enter through each channel's TSL14S pole and band-pass
+    stage and the roll row, over the rate scale (about vref, which the model's small-signal form drops)."""
+    pred = setup.prediction
+    wp = 2 * math.pi * pred.sensor.fp
+    from bioflight.models.ocellar import bandpass as bp
+    chans = list(setup.chain.channels)
+    g = ct.ss(roll.actuator())
+    blocks = [ct.ss(g.A, g.B, g.C, g.D, inputs="u_tilde", outputs="pdot", name="G_A"),
+              ct.ss([[0.0, 0.0], [1.0, 0.0]], [[1.0], [0.0]], np.eye(2), np.zeros((2, 1)), inputs="pdot",
+                    outputs=["p", "phi"], name="G_P")]
+    gy = ct.ss(damping.gyro_rate_tf())
+    blocks.append(ct.ss(gy.A, gy.B, gy.C, gy.D, inputs="p", outputs="gyro_raw", name="gyro"))
+    of = ct.ss(damping.optic_flow_rate_tf())
+    blocks.append(ct.ss(of.A, of.B, of.C, of.D, inputs="p", outputs="d_of", name="of"))
+    for i, ch in enumerate(chans):
+        sysc = ct.series(ct.ss(ct.tf([wp], [1.0, wp])), ct.ss(bp.transfer_function(pred.stages[i]))) \
+            * (float(pred.matrix[0, i]) * pred.sensor.re / setup.scale)
+        blocks.append(ct.ss(sysc.A, sysc.B, sysc.C, sysc.D, inputs=f"E_{ch}", outputs=f"oc_{ch}", name=f"oc_{ch}"))
+    w_oc, w_of, w_gy = {"undamped": (0, 0, 0), "gyro": (0, 0, 1), "ocelli": (1, 0, 0),
+                        "ocelli_of": (damping.FC, 1 - damping.FC, 0)}[config]
+    names = [f"oc_{ch}" for ch in chans] + ["d_of", "gyro_raw", "n_gyro"]
+    weights = [w_oc] * len(chans) + [w_of, w_gy, w_gy]
+    blocks.append(ct.ss(np.zeros((0, 0)), np.zeros((0, len(names))), np.zeros((1, 0)), [weights], inputs=names,
+                        outputs="D", name="D"))
+    blocks.append(ct.ss(np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((1, 0)),
+                        [[-roll.K3 * roll.K1, -roll.K3 * roll.K2, 1.0]], inputs=["phi", "D", "d_i"],
+                        outputs="u_tilde", name="law"))
+    return ct.interconnect(blocks, inputs=[f"E_{ch}" for ch in chans] + ["d_i", "n_gyro"], outputs="phi",
+                           check_unused=False)
+
+
+def python_nonlinear_trial(setup, config, seed, quiet=False, amplitude=None, rate=10000.0, linear_scene=False):
+    """A second route to one trial with the scene's table in it: the linear part discretised exactly for
+    inputs linear between samples (first-order hold at ``rate``, as ngspice's PWL and file sources are),
+    and the scene evaluated at each sample on that sample's phi (the same strided table ngspice reads,
+    linear between poses; the hold's small feedthrough makes phi depend on the sample's own input, so
+    each sample is solved by two fixed-point passes). phi (rad) on the 1 kHz grid."""
+    amplitude = setup.amplitude if amplitude is None else amplitude
+    sysd = ct.c2d(_linear_part(setup, config), 1.0 / rate, "foh")
+    a, b, c, d = sysd.A, sysd.B, sysd.C[0], sysd.D[0]
+    fine = _times(rate)
+    tn, cols, phase = noise_table(seed, setup.chain.channels, quiet)
+    nl = np.column_stack([np.interp(fine, tn, cols[:, i]) for i in range(cols.shape[1])])
+    flick = (0.0 if quiet else FLICKER_DEPTH) * np.sin(2 * math.pi * FLICKER_HZ * fine + phase)
+    pts = _pulse_points(amplitude)
+    d_i = np.interp(fine, [p[0] for p in pts], [p[1] for p in pts], right=0.0)
+    tab = setup.table
+    beta = tab.beta[::TABLE_STRIDE]
+    chans = len(setup.chain.channels)
+    e_tab = tab.irradiance[::TABLE_STRIDE, :chans]
+    e0 = np.array([np.interp(0.0, tab.beta, tab.irradiance[:, k]) for k in range(chans)])
+
+    def inputs(k, y):
+        e = e0 + setup.gains[:chans] * y if linear_scene else np.array([np.interp(y, beta, e_tab[:, i])
+                                                                            for i in range(chans)])
+        return np.concatenate([e * (1.0 + flick[k] + nl[k, :chans]), [d_i[k], nl[k, -1]]])
+    # the operating point of the inputs at t = 0 held, as ngspice's .op before its transient
+    u = np.concatenate([e0, [0.0, 0.0]])
+    for _ in range(4):
+        x = np.linalg.solve(np.eye(a.shape[0]) - a, b @ u)
+        u = inputs(0, float(c @ x) + float(d @ u))
+    phi = np.empty(len(fine))
+    for k in range(len(fine)):
+        free = float(c @ x)
+        y = free + float(d @ u)
+        for _ in range(2):
+            u = inputs(k, y)
+            y = free + float(d @ u)
+        phi[k] = y
+        x = a @ x + b @ u
+    return np.interp(_times(), fine, phi)

@@ -1,0 +1,96 @@
+"""The ocellar board flying in the roll loop (table 4.1): ngspice against python-control's linear loops
+without noise, against a second route trial by trial with it; each check family fails on a broken input."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from bioflight.analysis.flight import ocellar_loop as ol
+
+from check_helpers import verdicts
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return ol.loop_setup()
+
+
+@pytest.fixture(scope="module")
+def honest(setup):
+    return ol.ocellar_loop_study(setup, n_trials=2)
+
+
+def _v(st):
+    return verdicts(ol.ocellar_loop_checks(st))
+
+
+def test_every_check_passes(honest):
+    found = ol.ocellar_loop_checks(honest)
+    assert all(c.passed for c in found), [(c.name, c.measured, c.expected) for c in found if not c.passed]
+    assert all(c.explained_by == "docs/inconsistencies.md#table-4-1" for c in found
+               if c.agreement == "differs" and c.name != "flight.ocellar_loop.undamped.rhp_poles")
+
+
+def test_the_impulse_is_sized_by_the_gyro_models_peak(setup, honest):
+    peak = np.degrees(np.max(np.abs(honest.python["gyro"])))
+    assert peak == pytest.approx(ol.TABLE_4_1["gyro"]["Mp"], rel=1e-6)
+
+
+def test_a_board_that_is_not_its_schematic_fails_the_equations(setup, honest):
+    """R6, the right channel's feedback resistor, 20k -> 24k in the netlist only: the prediction from
+    the values no longer describes the circuit."""
+    text = setup.chain.text
+    line = next(x for x in text.splitlines() if x.startswith("R6 "))
+    broken_chain = dataclasses.replace(setup.chain, text=text.replace(line, line.rsplit(" ", 1)[0] + " 24k"))
+    broken = dataclasses.replace(setup, chain=broken_chain)
+    run = ol.run_trial(broken, "ocelli", 0, quiet=True, linear_scene=True)
+    st = dataclasses.replace(honest, quiet={**honest.quiet, "ocelli_linear": run})
+    assert not _v(st)["flight.ocellar_loop.ocelli_linear.vs_equations"]
+
+
+def test_a_second_route_with_a_wrong_scale_fails_trial_by_trial(honest):
+    other = {c: 1.01 * x for c, x in honest.second.items()}
+    v = _v(dataclasses.replace(honest, second=other))
+    assert not v["flight.ocellar_loop.ocelli.trials_two_ways"] and not v["flight.ocellar_loop.gyro.Mp"]
+
+
+def test_swapped_configurations_fail_the_ranking(honest):
+    trials = dict(honest.trials)
+    trials["gyro"], trials["ocelli"] = honest.trials["ocelli"], honest.trials["gyro"]
+    v = _v(dataclasses.replace(honest, trials=trials))
+    assert not v["flight.ocellar_loop.rank.Mp"]
+
+
+def test_a_roll_beyond_the_scene_table_fails(honest):
+    trials = dict(honest.trials)
+    trials["gyro"] = honest.trials["gyro"] * 10 * honest.setup.table.beta_max / np.max(np.abs(honest.trials["gyro"]))
+    assert not _v(dataclasses.replace(honest, trials=trials))["flight.ocellar_loop.scene_range"]
+
+
+def test_a_stable_undamped_loop_would_fail(honest):
+    st = dataclasses.replace(honest, undamped_poles=-np.abs(honest.undamped_poles.real) + 1j * honest.undamped_poles.imag)
+    assert not _v(st)["flight.ocellar_loop.undamped.rhp_poles"]
+
+
+def test_metrics_of_a_known_trajectory():
+    """A decaying exponential of 10 deg from the impulse: its peak, its settling time into 2 deg
+    (ln 5 time constants) and its mean square, against their closed forms."""
+    t = ol._times()
+    tau = 0.5
+    x = np.where(t >= ol.T_IMPULSE, math.radians(10.0) * np.exp(-(t - ol.T_IMPULSE) / tau), 0.0)
+    m = ol.metrics(t, np.vstack([x, x]))
+    assert m["Mp"] == pytest.approx(10.0)
+    assert m["ts"] == pytest.approx(tau * math.log(5.0), abs=2e-3)
+    span = ol.T_END - ol.T_IMPULSE
+    assert m["MSE"] == pytest.approx(100 * tau / 2 / span, rel=5e-3)
+    assert m["var"] == 0.0
+
+
+def test_noise_is_seeded_and_quiet_is_silent(setup):
+    a = ol.noise_table(5, setup.chain.channels)
+    b = ol.noise_table(5, setup.chain.channels)
+    assert np.array_equal(a[1], b[1]) and a[2] == b[2]
+    assert not np.any(ol.noise_table(5, setup.chain.channels, quiet=True)[1])
+    assert np.std(a[1][:, 0]) == pytest.approx(ol.LUMINANCE_NOISE, rel=0.1)
