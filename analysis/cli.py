@@ -186,8 +186,15 @@ def _flight(args):
               f"-{rows['fafb']:.1f} %; disk margin alpha INDI {alpha['indi'] if alpha['indi'] is None else round(alpha['indi'], 3)}, "
               f"FAFB {alpha['fafb'] if alpha['fafb'] is None else round(alpha['fafb'], 3)}")
     from bioflight.analysis.flight import ocellar_loop as ol
-    oloop = ol.ocellar_loop_study()
+    osetup = ol.loop_setup()
+    oloop = ol.ocellar_loop_study(osetup)
     oloop_checks = ol.ocellar_loop_checks(oloop)
+    from bioflight.analysis.flight import sampled_loop as sl
+    samp = sl.sampled_study(osetup)
+    oloop_checks += sl.sampled_checks(samp)
+    print("analog against sampled (rejection bandwidth rad/s; longest stable period): "
+          + "; ".join(f"{s}: analog {samp.bandwidth.get((s, None), float('nan')):.3g}, up to {1000 * samp.t_max[s]:.2f} ms"
+                      for s in sl.DAMPERS))
     print(f"the ocellar board in the roll loop (ngspice, {ol.N_TRIALS} noisy trials each; table 4.1 in brackets):")
     for c in ol.DAMPED:
         m = ol.metrics(oloop.t, oloop.trials[c])

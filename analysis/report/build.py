@@ -33,6 +33,7 @@ from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
 from bioflight.analysis.flight.identify import identify_checks, identify_study
 from bioflight.analysis.flight.indi import indi_checks, indi_study
 from bioflight.analysis.flight.ocellar_loop import loop_setup, ocellar_loop_checks, ocellar_loop_study
+from bioflight.analysis.flight.sampled_loop import sampled_checks, sampled_study
 from bioflight.analysis.flight.roll import roll_checks, roll_study
 from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
 from bioflight.analysis.flight.spice_fafb import spice_fafb_checks, spice_fafb_study
@@ -146,10 +147,15 @@ def _build(args, out):
         indi_checks_ = indi_checks(indi)
         v.checks += indi_checks_
         found["indi"] = (indi, indi_checks_)
-        oloop = ocellar_loop_study(loop_setup(chain=ctx.get("board_chain")))
+        osetup = loop_setup(chain=ctx.get("board_chain"))
+        oloop = ocellar_loop_study(osetup)
         oloop_checks = ocellar_loop_checks(oloop)
         v.checks += oloop_checks
         found["ocellar_loop"] = (oloop, oloop_checks)
+        samp = sampled_study(osetup)
+        samp_checks = sampled_checks(samp)
+        v.checks += samp_checks
+        found["sampled"] = (samp, samp_checks)
         ident = identify_study()
         ident_checks = identify_checks(ident)
         v.checks += ident_checks
@@ -253,6 +259,8 @@ def _sections(doc, v, files, sens, found):
                 flight_sections.spice_fafb_section(*found["spice_fafb"]), "flight-spice-fafb")
         doc.add("The ocellar board flying in the roll loop: table 4.1's D terms in ngspice",
                 flight_sections.ocellar_loop_section(*found["ocellar_loop"]), "flight-ocellar-loop")
+        doc.add("Beyond the dissertation: the all-analog loop against the sampled one, and mains flicker",
+                flight_sections.sampled_section(*found["sampled"]), "flight-sampled")
     doc.part("")
     timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
     if "accel" in found:

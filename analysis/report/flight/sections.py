@@ -9,7 +9,7 @@ from bioflight.analysis.flight.roll import AGREE, OMEGA
 from bioflight.analysis.report.html import checks_table, esc, figure_html
 from bioflight.models.flight import roll
 
-__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section", "spice_loops_section", "spice_fafb_section", "ocellar_loop_section"]
+__all__ = ["roll_section", "lateral_section", "fafb_section", "sixdof_section", "spice_loops_section", "spice_fafb_section", "ocellar_loop_section", "sampled_section"]
 
 
 def _poly(c):
@@ -258,4 +258,51 @@ MSE_tr over its first {ol.T_TRANSIENT:g} s, MSE_ss the rest, all of the mean tra
 numbers and two of the rankings differ</a>.</p>
 {figure_html(plots.ocellar_loop_trials(st), "table 4.1 in ngspice", "roll after the actuator impulse: the trials' band "
              "and mean per D term")}
+{checks_table(checks)}"""
+
+
+def sampled_section(st, checks):
+    """The all-analog loop against the sampled one; flicker (issue 12, item 4)."""
+    from bioflight.analysis.flight import sampled_loop as sl
+    head = "".join(f"<th>{1000 * p:g} ms</th>" for p in sl.SAMPLE_PERIODS_S)
+
+    def cell(sensor, p):
+        if p is not None and not st.stable[(sensor, p)]:
+            return "<td>unstable</td>"
+        if (sensor, p) not in st.peak:
+            return "<td>-</td>"
+        return f"<td>{st.bandwidth[(sensor, p)]:.3g} / {20 * math.log10(st.peak[(sensor, p)]):.1f} dB</td>"
+    rows = "".join(f"<tr><td class=l>{s.replace('_', '-')}</td>{cell(s, None)}"
+                   + "".join(cell(s, p) for p in sl.SAMPLE_PERIODS_S)
+                   + f"<td>{1000 * st.t_max[s]:.2f} ms</td></tr>" for s in sl.DAMPERS)
+    fl = "".join(f"<tr><td class=l>{f:g} Hz</td><td>{st.d_ripple[f]:.2g}</td><td>{st.flicker[(f, None)]:.2g}</td>"
+                 + "".join(f"<td>{st.flicker[(f, p)]:.2g} ({st.alias[(f, p)]:.3g} Hz)</td>" for p in sl.FLICKER_PERIODS_S)
+                 + "".join(f"<td>{st.alias[(f, p)]:.3g} Hz</td>" for p in sl.PERIODS_S) + "</tr>" for f in sl.MAINS_HZ)
+    d0, phi0 = sl.dc_alias_roll(st)
+    return f"""<p>Ch. 3.1 proposes closing the roll loop in analog circuitry, with no sampling; the flights closed it in
+software every 12-20 ms (ch. 4.2.2.2). The same loop (G_A (4.60), (4.56)'s gains, the D term from each sensor) is
+compared closed continuously and sampled every T with the command held (the plant and the sensor on it discretised
+exactly with the hold, the law applied to the samples). Disturbances at the actuator are attenuated where
+|S| = |1/(1 + L)| &lt; 1/sqrt 2; the table gives the rejection bandwidth (rad/s, where |S| rises through -3 dB) and
+the largest |S| (the amplification near crossover), and the longest period that keeps each loop stable (by the
+sampled loop's poles; the hold as a half-period Pade delay gives the same within a per cent). The analog ocelli
+loop's |S| is also computed by ngspice's AC analysis of the deck with the board in it.</p>
+<table><tr><th class=l>D term</th><th>analog</th>{head}<th>longest stable T</th></tr>{rows}</table>
+<p>The rejection bandwidth hardly moves with sampling; what the hold's lag costs is the peak of |S|, and then
+stability: with this G_A and these gains the ocelli loop already has little damping (its board lags the gyro), and
+sampled slower than {1000 * st.t_max['ocelli']:.1f} ms it is unstable -- it needs the analog closure the text
+proposes, or a faster loop than the flights' 12-20 ms. The gyro loop survives to {1000 * st.t_max['gyro']:.1f}
+ms.</p>
+<p><b>Mains flicker through the ocelli.</b> At level flight the scene gives the right and left photodiodes different
+irradiances, so a flicker of depth {sl.FLICKER_DEPTH:g} on all of them is not cancelled by the roll row: the D term
+carries a ripple (rad/s; the linear model, checked against ngspice's AC solve of the board). The analog loop passes
+it to the roll angle at the flicker's frequency, where the plant has rolled off; a sampled loop sees it at the alias
+|f - k/T|, closer to the loop's band:</p>
+<table><tr><th class=l>flicker</th><th>D ripple (rad/s)</th><th>roll, analog (rad)</th>
+{"".join(f"<th>roll, T = {1000 * p:g} ms (alias)</th>" for p in sl.FLICKER_PERIODS_S)}
+{"".join(f"<th>alias at T = {1000 * p:g} ms</th>" for p in sl.PERIODS_S)}</tr>{fl}</table>
+<p>Sampling at 50 Hz (20 ms) folds 100 Hz onto DC: the D term then holds an offset of up to {d0:.2g} rad/s, which
+(4.56)'s loop turns into a roll offset of K2/K1 of it, {math.degrees(phi0):.2g} deg (its sign set by the flicker's
+phase against the sampling clock, drifting as the two clocks do). The roll effects are small at this scene's contrast
+and depth; an analog loop has no alias at all.</p>
 {checks_table(checks)}"""

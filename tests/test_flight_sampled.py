@@ -1,0 +1,85 @@
+"""The all-analog roll loop against the sampled one, and mains flicker: ngspice's AC of the board in
+the loop against python-control, the sampled loop's stability limit against the half-period delay
+estimate, the flicker's alias against a sampled-data simulation -- and each check fails on a broken input."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from bioflight.analysis.flight import ocellar_loop as ol
+from bioflight.analysis.flight import sampled_loop as sl
+
+from check_helpers import verdicts
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return ol.loop_setup()
+
+
+@pytest.fixture(scope="module")
+def honest(setup):
+    return sl.sampled_study(setup)
+
+
+def test_every_check_passes(honest):
+    found = sl.sampled_checks(honest)
+    assert all(c.passed for c in found), [(c.name, c.measured, c.expected) for c in found if not c.passed]
+
+
+@pytest.mark.parametrize("f, period, alias", [(100.0, 0.020, 0.0), (100.0, 0.016, 25.0), (120.0, 0.016, 5.0),
+                                              (100.0, 0.012, 100.0 / 6), (100.0, 0.004, 100.0)])
+def test_alias(f, period, alias):
+    assert sl.alias_hz(f, period) == pytest.approx(alias, abs=1e-9)
+
+
+def test_the_hold_only_costs_stability(honest):
+    """Sampling faster than the longest stable period is stable, slower is not (the bisection's claim)."""
+    for sensor in sl.DAMPERS:
+        t = honest.t_max[sensor]
+        assert sl.stable(honest.setup, sensor, 0.95 * t) and not sl.stable(honest.setup, sensor, 1.05 * t)
+
+
+def test_a_python_loop_with_another_D_gain_fails_against_ngspice(setup, honest):
+    sensors = dict(setup.sensors)
+    sensors["ocelli"] = 1.05 * sensors["ocelli"]
+    other = dataclasses.replace(setup, sensors=sensors)
+    py = sl._s_mag(sl._analog_open(other, "ocelli"), honest.ac_omega)
+    assert not verdicts(sl.sampled_checks(dataclasses.replace(honest, ac_python=py)))[
+        "flight.sampled.analog_S.spice_vs_python"]
+
+
+def test_a_delay_estimate_off_by_a_tenth_fails(honest):
+    pade = {k: 1.1 * v for k, v in honest.t_max_pade.items()}
+    v = verdicts(sl.sampled_checks(dataclasses.replace(honest, t_max_pade=pade)))
+    assert not any(v[f"flight.sampled.{s}.longest_period"] for s in sl.DAMPERS)
+
+
+def test_a_hold_that_lowered_the_peak_would_fail(honest):
+    peak = dict(honest.peak)
+    peak[("gyro", None)] = 2 * peak[("gyro", 0.001)]
+    assert not verdicts(sl.sampled_checks(dataclasses.replace(honest, peak=peak)))["flight.sampled.gyro.peak_1ms"]
+
+
+def test_a_wrong_rate_scale_fails_the_leak(setup, honest):
+    other = dataclasses.replace(setup, scale=1.1 * setup.scale)
+    model, _ = sl._board_leak(other)
+    assert not verdicts(sl.sampled_checks(dataclasses.replace(honest, leak_model=model)))[
+        "flight.sampled.flicker_leak_vs_board"]
+
+
+def test_a_simulation_at_the_wrong_alias_fails(setup, honest):
+    """Simulating the 120 Hz flicker but reading it as 100 Hz's: the aliases differ, so the checks part."""
+    sim = dict(honest.flicker_sim)
+    for p in sl.FLICKER_PERIODS_S:
+        sim[(100.0, p)] = honest.flicker_sim[(120.0, p)]
+    v = verdicts(sl.sampled_checks(dataclasses.replace(honest, flicker_sim=sim)))
+    assert not v["flight.sampled.flicker_100Hz_6ms"]
+
+
+def test_the_dc_alias_offset_follows_the_law(honest):
+    d, phi = sl.dc_alias_roll(honest)
+    from bioflight.models.flight import roll
+    assert phi == pytest.approx(d * roll.K2 / roll.K1)
+    assert np.isfinite(d) and d > 0
