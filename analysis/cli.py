@@ -24,6 +24,11 @@ def _check(args):
     if not args.no_accel:
         from bioflight.analysis.accel.verification import accel_study
         v.checks += accel_study(None if args.quiet else (lambda text: print(text, file=sys.stderr))).checks
+    if not args.no_flight:
+        from bioflight.analysis.flight.all import flight_studies
+        say = None if args.quiet else (lambda text: print(text, file=sys.stderr))
+        for _, checks in flight_studies(chain=v.data.get("context", {}).get("board_chain"), say=say).values():
+            v.checks += checks
     return v, None, None
 
 
@@ -113,97 +118,14 @@ def _flight(args):
         from bioflight.models.flight.netlists import write_library
         print(f"wrote {write_library()}")
         return 0
-    from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
-    six = sixdof_study()
-    six_checks = sixdof_checks(six)
-    worst = max(c.measured for c in six_checks if c.name.endswith(".two_ways"))
-    print("6-DOF model (4.10)-(4.15), appendix A:")
-    print(f"  T_o, S_o G_Md, S_o G_Mn: appendix forms against the interconnection, largest difference {worst:.2e}")
-    print(f"  static force feedback: phi/phi_r bandwidth {six.bandwidth['static']:.4g} rad/s against nominal "
-          f"{six.bandwidth['nominal']:.4g}; FAFB: S_o G_Mn rolls off at {six.noise_corner:.4g} rad/s")
-    from bioflight.analysis.flight.roll import roll_checks, roll_study
-    st = roll_study()
-    gm, pm, w_phase, w_gain = st.margins
-    print("1-DOF roll loop (4.54)-(4.60):")
-    print("  G_A poles:        " + ", ".join(f"{p:.4g}" for p in st.ga_poles))
-    print("  closed-loop poles: " + ", ".join(f"{p:.4g}" for p in sorted(st.poles_poly, key=lambda z: z.real)))
-    print(f"  phase margin {pm:.2f} deg at {w_gain:.4g} rad/s; unstable below {gm:.4g} x the gain (at {w_phase:.4g} "
-          f"rad/s); disk margin alpha {st.disk[0]:.4g}")
-    from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
-    lat = lateral_study()
-    print("2-DOF lateral model (4.61)-(4.63):")
-    print("  open loop:   " + ", ".join(f"{p:.4g}" for p in sorted(lat.open_poly, key=lambda z: z.real)))
-    print("  closed loop: " + ", ".join(f"{p:.4g}" for p in sorted(lat.closed_poly, key=lambda z: z.real)))
-    from bioflight.analysis.flight.fafb import (delay_checks, delay_study, fafb_checks, fafb_study, reductions,
-                                               shape_checks, shape_study)
-    fb = fafb_study()
-    delays = delay_study(fb.model)
-    print("FAFB: largest stable gain gamma, delay (ms): no filter / with the 50 Hz pole: "
-          + "; ".join(f"{1000 * tau:.0f}: {delays[(tau, False)]:.4g} / {delays[(tau, True)]:.4g}"
-                      for tau in sorted({t for t, _ in delays})))
-    red = reductions(fb)
-    print(f"FAFB on the lateral model: K_i M B = {fb.k:.4g}; actuator impulse: peak -{red['impulse']['Mp']:.1f} %, "
-          f"norm -{red['impulse']['e2']:.1f} %; gust: peak -{red['gust']['Mp']:.1f} %, norm -{red['gust']['e2']:.1f} %")
-    shapes = shape_study(fb.model)
-    pulse = [v for (kind, _, _), v in shapes.items() if kind == "pulse"]
-    gust = [v for (kind, _, _), v in shapes.items() if kind == "gust"]
-    print(f"  over pulse shapes and windows: actuator {min(min(v.values()) for v in pulse):.1f}-"
-          f"{max(max(v.values()) for v in pulse):.1f} %, gust {min(min(v.values()) for v in gust):.1f}-"
-          f"{max(max(v.values()) for v in gust):.1f} %")
-    from bioflight.analysis.flight.spice_loops import spice_loop_checks, spice_loop_study
-    loops = spice_loop_study()
-    loop_checks = spice_loop_checks(loops)
-    print("the loops in ngspice against python-control (of the peak): "
-          + ", ".join(f"{c.name.split('.', 2)[2]} {c.measured:.1e}" for c in loop_checks[:-1]))
-    from bioflight.analysis.flight.spice_fafb import reduction, spice_fafb_checks, spice_fafb_study
-    sf = spice_fafb_study()
-    red = reduction(sf.spice[("nominal", "pulse")], sf.spice[("fafb", "pulse")], sf.t)
-    print(f"FAFB in ngspice (algebraic loop in behavioural sources): actuator pulse peak -{red['Mp']:.1f} %, norm "
-          f"-{red['e2']:.1f} %")
-    loop_checks += spice_fafb_checks(sf)
-    import numpy as np
-    from bioflight.analysis.flight.identify import identify_checks, identify_study
-    ident = identify_study()
-    ident_checks = identify_checks(ident)
-    print(f"output-error identification (seeded, {ident.roll.n} and {ident.lateral.n} runs): sd over runs / CRB")
-    for rn in (ident.roll, ident.lateral):
-        ratios = np.std(rn.estimates, axis=0, ddof=1) / rn.crb
-        print(f"  {rn.model.name}: " + ", ".join(f"{n} {r:.2f}" for n, r in zip(rn.model.names, ratios)))
-    from bioflight.analysis.flight.indi import FILTER_HZ, indi_checks, indi_study
-    from bioflight.analysis.flight.indi import reductions as indi_reductions
-    ind = indi_study(fb.model)
-    ind_checks = indi_checks(ind)
-    print("FAFB's gain against the delay with the 50 Hz pole, Pade / exact delay: "
-          + "; ".join(f"{1000 * tau:.0f} ms: {b['pade']:.4g} / {b['exact']:.4g}" for tau, b in sorted(ind.boundary.items())))
-    for tau in (0.0,) + tuple(sorted(ind.boundary)):
-        hz = FILTER_HZ if tau else None
-        try:
-            rows = {law: indi_reductions(ind, law, tau, hz)["impulse"]["Mp"] for law in ("indi", "fafb")}
-        except KeyError:
-            continue
-        alpha = {law: ind.disk.get((law, tau, hz), {}).get("rd") for law in ("indi", "fafb")}
-        print(f"  {1000 * tau:.0f} ms{' + 50 Hz' if hz else ''}: impulse peak INDI -{rows['indi']:.1f} %, FAFB "
-              f"-{rows['fafb']:.1f} %; disk margin alpha INDI {alpha['indi'] if alpha['indi'] is None else round(alpha['indi'], 3)}, "
-              f"FAFB {alpha['fafb'] if alpha['fafb'] is None else round(alpha['fafb'], 3)}")
-    from bioflight.analysis.flight import ocellar_loop as ol
-    osetup = ol.loop_setup()
-    oloop = ol.ocellar_loop_study(osetup)
-    oloop_checks = ol.ocellar_loop_checks(oloop)
-    from bioflight.analysis.flight import sampled_loop as sl
-    samp = sl.sampled_study(osetup)
-    oloop_checks += sl.sampled_checks(samp)
-    print("analog against sampled (rejection bandwidth rad/s; longest stable period): "
-          + "; ".join(f"{s}: analog {samp.bandwidth.get((s, None), float('nan')):.3g}, up to {1000 * samp.t_max[s]:.2f} ms"
-                      for s in sl.DAMPERS))
-    print(f"the ocellar board in the roll loop (ngspice, {ol.N_TRIALS} noisy trials each; table 4.1 in brackets):")
-    for c in ol.DAMPED:
-        m = ol.metrics(oloop.t, oloop.trials[c])
-        print(f"  {c:10s} Mp {m['Mp']:.3g} ({ol.TABLE_4_1[c]['Mp']:g}) deg, ts {m['ts']:.3g} ({ol.TABLE_4_1[c]['ts']:g}) s, "
-              f"var {m['var']:.3g} ({ol.TABLE_4_1[c]['var']:g}) deg^2")
-    checks = (six_checks + loop_checks + ident_checks + ind_checks + oloop_checks + roll_checks(st) + lateral_checks(lat) + fafb_checks(fb) + delay_checks(delays, fb.k)
-              + shape_checks(shapes, fb.k))
+    from bioflight.analysis.flight.all import flight_studies
+    from bioflight.analysis.flight.summary import summary_lines
+    studies = flight_studies(say=lambda text: print(text, file=sys.stderr, flush=True))
+    for line in summary_lines(studies):
+        print(line)
+    checks = [c for _, found in studies.values() for c in found]
     for c in checks:
-        print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:36s} measured {c.measured:.4g}  expected {c.expected:.4g}")
+        print(f"  {'PASS' if c.passed else 'FAIL'}  {c.name:44s} measured {c.measured:.4g}  expected {c.expected:.4g}")
     return 0 if all(c.passed for c in checks) else 1
 
 
@@ -284,6 +206,8 @@ def _parser():
         p.add_argument("--quiet", action="store_true", help="no progress lines")
         p.add_argument("--no-accel", action="store_true",
                        help="skip the accelerometer array (model, figs. 2.9-2.11, calibration, subsets)")
+        p.add_argument("--no-flight", action="store_true",
+                       help="skip the flight-control part (ch. 4: python-control models, the loops in ngspice)")
         p.add_argument("--mc-runs", type=_runs, default=1000, help="runs of the tolerance Monte Carlo (1000; "
                                                                    "at least 10)")
         if name == "report":

@@ -17,7 +17,7 @@ from test_checks import assert_record
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report") / "report"
     code = main(["report", "--out", str(out), "--quiet", "--no-sensitivity", "--no-identification",
-                 "--no-characterisation", "--no-render", "--no-accel", "--mc-runs", "20"])
+                 "--no-characterisation", "--no-render", "--no-accel", "--no-flight", "--mc-runs", "20"])
     return code, out
 
 

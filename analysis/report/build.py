@@ -18,6 +18,7 @@ from importlib import metadata
 from pathlib import Path
 
 from bioflight.analysis.accel.verification import accel_study
+from bioflight.analysis.flight.all import flight_studies
 from bioflight.analysis.kicad import outputs as kicad_outputs
 from bioflight.analysis.ocellar.board import PROJECT
 from bioflight.analysis.ocellar.characterisation.study import characterise
@@ -27,17 +28,6 @@ from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.devices.isl28208 import params as opamp_params
 from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
-from bioflight.analysis.flight.fafb import (delay_checks, delay_study, fafb_checks, fafb_study, shape_checks,
-                                           shape_study)
-from bioflight.analysis.flight.lateral import lateral_checks, lateral_study
-from bioflight.analysis.flight.identify import identify_checks, identify_study
-from bioflight.analysis.flight.indi import indi_checks, indi_study
-from bioflight.analysis.flight.ocellar_loop import loop_setup, ocellar_loop_checks, ocellar_loop_study
-from bioflight.analysis.flight.sampled_loop import sampled_checks, sampled_study
-from bioflight.analysis.flight.roll import roll_checks, roll_study
-from bioflight.analysis.flight.sixdof import sixdof_checks, sixdof_study
-from bioflight.analysis.flight.spice_fafb import spice_fafb_checks, spice_fafb_study
-from bioflight.analysis.flight.spice_loops import spice_loop_checks, spice_loop_study
 from bioflight.analysis.report.accel import sections as accel_sections
 from bioflight.analysis.report.flight import sections as flight_sections
 from bioflight.analysis.report.flight.identify import identify_section
@@ -123,47 +113,12 @@ def _build(args, out):
         extra.append(("accelerometer array: model, figs. 2.9-2.11, calibration, subsets (ch. 2.2, 3.3, 3.4)",
                       accelerometers))
     def flight(v, ctx):
-        study = roll_study()
-        checks = roll_checks(study)
-        lat = lateral_study()
-        lat_checks = lateral_checks(lat)
-        fb = fafb_study()
-        fb.delays = delay_study(fb.model)
-        fb.shapes = shape_study(fb.model)
-        fb_checks = fafb_checks(fb) + delay_checks(fb.delays, fb.k) + shape_checks(fb.shapes, fb.k)
-        six = sixdof_study()
-        six_checks = sixdof_checks(six)
-        v.checks += six_checks + checks + lat_checks + fb_checks
-        found["sixdof"] = (six, six_checks)
-        loops = spice_loop_study()
-        loop_checks = spice_loop_checks(loops)
-        v.checks += loop_checks
-        found["spice_loops"] = (loops, loop_checks)
-        sfafb = spice_fafb_study()
-        sfafb_checks = spice_fafb_checks(sfafb)
-        v.checks += sfafb_checks
-        found["spice_fafb"] = (sfafb, sfafb_checks)
-        indi = indi_study(fb.model)
-        indi_checks_ = indi_checks(indi)
-        v.checks += indi_checks_
-        found["indi"] = (indi, indi_checks_)
-        osetup = loop_setup(chain=ctx.get("board_chain"))
-        oloop = ocellar_loop_study(osetup)
-        oloop_checks = ocellar_loop_checks(oloop)
-        v.checks += oloop_checks
-        found["ocellar_loop"] = (oloop, oloop_checks)
-        samp = sampled_study(osetup)
-        samp_checks = sampled_checks(samp)
-        v.checks += samp_checks
-        found["sampled"] = (samp, samp_checks)
-        ident = identify_study()
-        ident_checks = identify_checks(ident)
-        v.checks += ident_checks
-        found["identify"] = (ident, ident_checks)
-        found["flight"] = (study, checks)
-        found["lateral"] = (lat, lat_checks)
-        found["fafb"] = (fb, fb_checks)
-    extra.append(("flight control: the 6-DOF model, the 1-DOF roll loop and the 2-DOF lateral model (ch. 4.2)", flight))
+        say = (lambda text: print(text, file=sys.stderr, flush=True)) if ctx["progress"] else None
+        found["flight"] = flight_studies(chain=ctx.get("board_chain"), say=say)
+        for _, checks in found["flight"].values():
+            v.checks += checks
+    if not getattr(args, "no_flight", False):
+        extra.append(("flight control: the 6-DOF model, the loops of ch. 4.2, the loops in ngspice (ch. 4)", flight))
     with ThreadPoolExecutor(max_workers=1) as pool:
         board_files = None if what_if else pool.submit(kicad_outputs.outputs, PROJECT, render=not args.no_render,
                                                        checks=False)
@@ -240,27 +195,28 @@ def _sections(doc, v, files, sens, found):
         doc.add("The analog estimator daughterboard (ch. 1.3), simulated from its own schematic",
                 accel_board_section(board, summary, found.get("accel_files", {})), "accel-board")
     if "flight" in found:
+        fl = found["flight"]
         doc.part("Part III. Flight control (ch. 4)")
         doc.add("The 6-DOF quadrotor (4.10)-(4.15) and appendix A: T_o, S_o G_Md, S_o G_Mn two ways",
-                flight_sections.sixdof_section(*found["sixdof"]), "flight-sixdof")
+                flight_sections.sixdof_section(*fl["sixdof"]), "flight-sixdof")
         doc.add("The 1-DOF roll loop (4.54)-(4.60): S_i, T, poles and margins", flight_sections.roll_section(
-            *found["flight"]), "flight-roll")
+            *fl["roll"]), "flight-roll")
         doc.add("The 2-DOF lateral model (4.61)-(4.63), table 4.3: eigenvalues", flight_sections.lateral_section(
-            *found["lateral"]), "flight-lateral")
+            *fl["lateral"]), "flight-lateral")
         doc.add("Force feedback and force-adaptive feedback (4.34)-(4.41), tables 4.4 and 4.5",
-                flight_sections.fafb_section(*found["fafb"]), "flight-fafb")
+                flight_sections.fafb_section(*fl["fafb"]), "flight-fafb")
         doc.add("Beyond the dissertation: FAFB's (gain, delay) region with the accelerometer noise, INDI beside it, "
-                "disk margins", indi_section(*found["indi"]), "flight-indi")
+                "disk margins", indi_section(*fl["indi"]), "flight-indi")
         doc.add("Output-error identification of G_A (4.60) and table 4.3 from simulated doublet flights",
-                identify_section(*found["identify"]), "flight-identify")
+                identify_section(*fl["identify"]), "flight-identify")
         doc.add("The flight models in ngspice: native-element plants and the law (4.56) against python-control",
-                flight_sections.spice_loops_section(*found["spice_loops"]), "flight-spice")
+                flight_sections.spice_loops_section(*fl["spice_loops"]), "flight-spice")
         doc.add("FAFB in ngspice: the algebraic inner loop (4.40) in behavioural sources, and through a lag",
-                flight_sections.spice_fafb_section(*found["spice_fafb"]), "flight-spice-fafb")
+                flight_sections.spice_fafb_section(*fl["spice_fafb"]), "flight-spice-fafb")
         doc.add("The ocellar board flying in the roll loop: table 4.1's D terms in ngspice",
-                flight_sections.ocellar_loop_section(*found["ocellar_loop"]), "flight-ocellar-loop")
+                flight_sections.ocellar_loop_section(*fl["ocellar_loop"]), "flight-ocellar-loop")
         doc.add("Beyond the dissertation: the all-analog loop against the sampled one, and mains flicker",
-                flight_sections.sampled_section(*found["sampled"]), "flight-sampled")
+                flight_sections.sampled_section(*fl["sampled"]), "flight-sampled")
     doc.part("")
     timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
     if "accel" in found:
