@@ -235,3 +235,18 @@ def test_a_part_missing_from_the_netlist_fails_the_parts_check(bench, board):
     found = netlist_parts_check("x", PROJECT.pcb, without, connectors)
     assert not found.passed and found.measured == 1 and "R101" in found.note
     assert not netlist_parts_check("x", PROJECT.pcb, text).passed          # the connectors are not simulated
+
+
+def test_a_resistor_without_a_tolerance_is_refused():
+    """The Monte Carlo must not take a resistor without a Spec tolerance as exact: one line naming it."""
+    from types import SimpleNamespace
+
+    from bioflight.analysis.accel.board import tolerances
+    from bioflight.analysis.tools.errors import BioflightError
+
+    def part(ref, tol):
+        return SimpleNamespace(ref=ref, spec_tolerance=tol, where=lambda: f"rows.kicad_sch: {ref}")
+    ok = SimpleNamespace(parts=[part("R1", 0.01), part("C1", None), part("U1", None)])
+    assert tolerances(ok) == {"R1": 0.01}
+    with pytest.raises(BioflightError, match=r"rows.kicad_sch: R7: no tolerance in its Spec field"):
+        tolerances(SimpleNamespace(parts=[part("R1", 0.01), part("R7", None)]))

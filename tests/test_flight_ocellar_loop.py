@@ -94,3 +94,18 @@ def test_noise_is_seeded_and_quiet_is_silent(setup):
     assert np.array_equal(a[1], b[1]) and a[2] == b[2]
     assert not np.any(ol.noise_table(5, setup.chain.channels, quiet=True)[1])
     assert np.std(a[1][:, 0]) == pytest.approx(ol.LUMINANCE_NOISE, rel=0.1)
+
+
+def test_a_later_gyro_reading_reaches_the_ocelli_peak(setup, honest):
+    """At the delay found, the gyro loop's peak is the ocelli loop's (an independent evaluation)."""
+    import control as ct
+    from bioflight.models.flight import damping
+    from bioflight.models.gyro import MPU6000_DLPF3
+    d = honest.gyro_delay_match
+    assert MPU6000_DLPF3.read_delay < d < 0.02
+    gyro = dataclasses.replace(MPU6000_DLPF3, read_delay_s=d)
+    other = dataclasses.replace(setup, sensors={**setup.sensors, "gyro": ct.ss(damping.gyro_tf(gyro))})
+    t = ol._times()
+    a = np.max(np.abs(ol._pulse_response(ol.python_loop(other, "gyro"), setup.amplitude, t)[1]))
+    b = np.max(np.abs(ol._pulse_response(ol.python_loop(setup, "ocelli"), setup.amplitude, t)[1]))
+    assert a == pytest.approx(b, rel=1e-6)

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from bioflight.analysis.tools.errors import BioflightError
+
 from bioflight.analysis.accel.board_geometry import PROJECT, read_geometry
 from bioflight.analysis.accel.estimator_network import OUTPUTS, Row, network_design
 from bioflight.analysis.accel.network_sim import VS_OPAMP, Bench
@@ -113,9 +115,20 @@ def schematic_rows(schematic, labels):
 
 
 def tolerances(schematic):
-    """{reference: relative tolerance} from each R's and C's Spec field (``1 %``, ``0.1 %``)."""
-    return {part.ref: part.spec_tolerance for part in schematic.parts
-            if part.ref[0] in "RC" and part.ref[1:].isdigit() and part.spec_tolerance is not None}
+    """{reference: relative tolerance} from each R's and C's Spec field (``1 %``, ``0.1 %``). A resistor
+    without one is refused: the tolerance Monte Carlo would otherwise take it as exact (capacitors only
+    set the sensors' filters, which the Monte Carlo does not draw)."""
+    out = {}
+    for part in schematic.parts:
+        if part.ref[0] not in "RC" or not part.ref[1:].isdigit():
+            continue
+        if part.spec_tolerance is None:
+            if part.ref[0] == "R":
+                raise BioflightError(f"{part.where()}: no tolerance in its Spec field (expected e.g. "
+                                     f"'1 %'); the tolerance Monte Carlo needs every resistor's")
+            continue
+        out[part.ref] = part.spec_tolerance
+    return out
 
 
 def read_board(project=PROJECT, workdir=None, runs=0):

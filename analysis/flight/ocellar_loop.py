@@ -240,6 +240,7 @@ class OcellarLoopStudy:
     undamped_poles: np.ndarray
     undamped_routh: int
     python: dict = field(default_factory=dict)    # config -> python-control's noise-free linear response
+    gyro_delay_match: float = float("nan")        # gyro read delay (s) giving the ocelli loop's peak
 
 
 DAMPED = tuple(c for c in CONFIGS if c != "undamped")
@@ -269,7 +270,8 @@ def ocellar_loop_study(setup=None, n_trials=N_TRIALS, workers=2, library=None, s
     python = {c: python_trial(setup, c, 0, quiet=True) for c in DAMPED}
     char = roll.characteristic_polynomial(roll.K1, 0.0, roll.K3)
     return OcellarLoopStudy(setup, t, trials, other, quiet, quiet_python,
-                            np.asarray(ct.poles(python_loop(setup, "undamped"))), roll.routh_sign_changes(char), python)
+                            np.asarray(ct.poles(python_loop(setup, "undamped"))), roll.routh_sign_changes(char), python,
+                            gyro_delay_matching_ocelli(setup))
 
 
 #: the second route's hold rate (its agreement with ngspice is the same at 2 and 10 kHz)
@@ -466,3 +468,23 @@ def python_nonlinear_trial(setup, config, seed, quiet=False, amplitude=None, rat
         phi[k] = y
         x = a @ x + b @ u
     return np.interp(_times(), fine, phi)
+
+
+def gyro_delay_matching_ocelli(setup, lo=0.0, hi=0.02, steps=30):
+    """The gyro's read delay (s) at which the gyro loop's peak equals the ocelli loop's (python-control,
+    noise-free): how much older a gyro sample must be for the table's ordering ocelli < gyro to hold."""
+    import dataclasses
+    from bioflight.models.gyro import MPU6000_DLPF3
+    t = _times()
+    target = float(np.max(np.abs(_pulse_response(python_loop(setup, "ocelli"), setup.amplitude, t)[1])))
+
+    def peak(delay):
+        gyro = dataclasses.replace(MPU6000_DLPF3, read_delay_s=delay)
+        other = dataclasses.replace(setup, sensors={**setup.sensors, "gyro": ct.ss(damping.gyro_tf(gyro))})
+        return float(np.max(np.abs(_pulse_response(python_loop(other, "gyro"), setup.amplitude, t)[1])))
+    if peak(hi) < target:
+        return float("nan")
+    for _ in range(steps):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if peak(mid) < target else (lo, mid)
+    return (lo + hi) / 2

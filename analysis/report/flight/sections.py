@@ -228,6 +228,7 @@ def ocellar_loop_section(st, checks):
     """The ocellar board flying in the roll loop, table 4.1 (issue 12, item 3)."""
     from bioflight.analysis.flight import ocellar_loop as ol
     from bioflight.models.flight import damping
+    from bioflight.models.gyro import MPU6000_DLPF3
     mine = {c: ol.metrics(st.t, st.trials[c]) for c in ol.DAMPED}
     head = "".join(f"<th>{m}</th>" for m in ol.METRIC_UNITS)
     rows = "".join(f"<tr><td class=l>{c.replace('_', '-')}</td>"
@@ -256,6 +257,10 @@ pole). Without a D term the loop is unstable (poles {esc(poles)}), where the tex
 MSE_tr over its first {ol.T_TRANSIENT:g} s, MSE_ss the rest, all of the mean trajectory (deg^2); var about the mean
 (deg^2); Mp of the mean trajectory (deg); ts into +-{ol.SETTLE_DEG:g} deg (s). <a href="#why-table-4-1">Why the
 numbers and two of the rankings differ</a>.</p>
+<p>The peaks' ordering hangs on a few milliseconds: the board's estimate lags the gyro model's, and a gyro read
+{1000 * st.gyro_delay_match:.1f} ms late (the model's is {1000 * MPU6000_DLPF3.read_delay:g} ms) would give the gyro loop the ocelli loop's peak -- the text's ordering, ocelli below gyro, needs the
+flights' gyro to have been at least that much older than the ocelli, which one 12-20 ms control period easily is
+(see also the characterisation's phase comparison, fig. 3.10).</p>
 {figure_html(plots.ocellar_loop_trials(st), "table 4.1 in ngspice", "roll after the actuator impulse: the trials' band "
              "and mean per D term")}
 {checks_table(checks)}"""
