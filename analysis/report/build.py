@@ -114,7 +114,8 @@ def _build(args, out):
                       accelerometers))
     def flight(v, ctx):
         say = (lambda text: print(text, file=sys.stderr, flush=True)) if ctx["progress"] else None
-        found["flight"] = flight_studies(chain=ctx.get("board_chain"), say=say)
+        found["flight_timings"] = {}
+        found["flight"] = flight_studies(chain=ctx.get("board_chain"), say=say, timings=found["flight_timings"])
         for _, checks in found["flight"].values():
             v.checks += checks
     if not getattr(args, "no_flight", False):
@@ -222,4 +223,6 @@ def _sections(doc, v, files, sens, found):
     if "accel" in found:
         timing += "".join(f"<tr><td class=l>&nbsp;&nbsp;{k}</td><td>{t:.2f} s</td></tr>"
                           for k, t in found["accel"].timings.items())
+    timing += "".join(f"<tr><td class=l>&nbsp;&nbsp;{k}</td><td>{t:.2f} s</td></tr>"
+                      for k, t in found.get("flight_timings", {}).items())
     doc.add("Timing", f"<table>{timing}</table>", "timing")
