@@ -109,3 +109,39 @@ def test_a_later_gyro_reading_reaches_the_ocelli_peak(setup, honest):
     a = np.max(np.abs(ol._pulse_response(ol.python_loop(other, "gyro"), setup.amplitude, t)[1]))
     b = np.max(np.abs(ol._pulse_response(ol.python_loop(setup, "ocelli"), setup.amplitude, t)[1]))
     assert a == pytest.approx(b, rel=1e-6)
+
+
+def test_a_gyro_loop_off_by_a_per_cent_fails_its_equations(honest):
+    st = dataclasses.replace(honest, quiet={**honest.quiet, "gyro": 1.01 * honest.quiet["gyro"]})
+    assert not _v(st)["flight.ocellar_loop.gyro.vs_equations"]
+
+
+def test_every_metric_check_fails_for_trials_a_tenth_larger(honest):
+    v = _v(dataclasses.replace(honest, trials={c: 1.1 * x for c, x in honest.trials.items()}))
+    for m in ("MSE", "MSE_tr", "MSE_ss", "Mp"):
+        assert not v[f"flight.ocellar_loop.ocelli.{m}"], m
+
+
+def test_a_spread_half_as_large_again_fails_the_variance(honest):
+    """The variance's limit is wide (the waveform limit over the trials' small spread): a 1.5 times larger
+    spread about the same mean (2.25 times the variance) is outside it."""
+    trials = {c: x.mean(axis=0) + 1.5 * (x - x.mean(axis=0)) for c, x in honest.trials.items()}
+    assert not _v(dataclasses.replace(honest, trials=trials))["flight.ocellar_loop.ocelli.var"]
+
+
+def test_a_shifted_trajectory_fails_the_settling_time(honest):
+    """The ocelli trials delayed by 0.3 s (the impulse's response later): ts moves by that much."""
+    shift = int(0.3 * ol.GRID_RATE)
+    trials = dict(honest.trials)
+    trials["ocelli"] = np.concatenate([np.zeros((len(honest.trials["ocelli"]), shift)),
+                                       honest.trials["ocelli"][:, :-shift]], axis=1)
+    assert not _v(dataclasses.replace(honest, trials=trials))["flight.ocellar_loop.ocelli.ts"]
+
+
+def test_swapped_noise_fails_the_variance_ranking(honest):
+    """The gyro trials given the ocelli-OF trials' spread about their own mean (and vice versa)."""
+    trials = dict(honest.trials)
+    g, o = honest.trials["gyro"], honest.trials["ocelli_of"]
+    trials["gyro"] = g.mean(axis=0) + 3 * (o - o.mean(axis=0))
+    v = _v(dataclasses.replace(honest, trials=trials))
+    assert not v["flight.ocellar_loop.rank.var"]

@@ -64,7 +64,7 @@ def test_a_hold_that_lowered_the_peak_would_fail(honest):
 
 def test_a_wrong_rate_scale_fails_the_leak(setup, honest):
     other = dataclasses.replace(setup, scale=1.1 * setup.scale)
-    model, _ = sl._board_leak(other)
+    model, _, _ = sl._board_leak(other)
     assert not verdicts(sl.sampled_checks(dataclasses.replace(honest, leak_model=model)))[
         "flight.sampled.flicker_leak_vs_board"]
 
@@ -78,8 +78,26 @@ def test_a_simulation_at_the_wrong_alias_fails(setup, honest):
     assert not v["flight.sampled.flicker_100Hz_6ms"]
 
 
-def test_the_dc_alias_offset_follows_the_law(honest):
-    d, phi = sl.dc_alias_roll(honest)
+def test_an_analog_loop_that_passed_more_flicker_would_fail(honest):
+    flicker = dict(honest.flicker)
+    flicker[(100.0, None)] = 2 * max(flicker[(100.0, p)] for p in sl.FLICKER_PERIODS_S)
+    assert not verdicts(sl.sampled_checks(dataclasses.replace(honest, flicker=flicker)))[
+        "flight.sampled.flicker_100Hz_analog"]
+
+
+def test_a_sampled_ocelli_loop_with_a_lower_peak_would_fail(honest):
+    peak = dict(honest.peak)
+    peak[("ocelli", 0.002)] = 0.5 * peak[("ocelli", None)]
+    assert not verdicts(sl.sampled_checks(dataclasses.replace(honest, peak=peak)))["flight.sampled.ocelli.peak_2ms"]
+
+
+def test_the_dc_alias_is_the_law_at_dc(honest):
+    """At DC, u = -K3 (K1 phi + K2 D) = 0 holds the roll at -K2/K1 of a D offset: the sampled loop's own DC
+    gain from a D-sample offset to phi (a second evaluation) gives the same ratio."""
+    import control as ct
     from bioflight.models.flight import roll
-    assert phi == pytest.approx(d * roll.K2 / roll.K1)
-    assert np.isfinite(d) and d > 0
+    d, phi = sl.dc_alias_roll(honest)
+    sys = sl._digital_noise_to_phi(honest.setup, 0.002)
+    dc = abs(complex(np.squeeze(ct.evalfr(sys, 1.0))))
+    assert dc == pytest.approx(roll.K2 / roll.K1, rel=1e-6)
+    assert phi == pytest.approx(d * dc, rel=1e-6)

@@ -27,11 +27,12 @@ def doubled():
     return study.sixdof_study(m, ki=2 * np.linalg.pinv(m.M @ m.B), t_end=SHORT)
 
 
-def test_every_check_passes_and_only_the_table_reading_differs(honest):
+def test_every_check_passes_and_two_results_differ(honest):
     found = study.sixdof_checks(honest)
     assert all(c.passed for c in found), [c.name for c in found if not c.passed]
     differs = {c.name: c.explained_by for c in found if c.agreement == "differs"}
-    assert differs == {"flight.sixdof.L_p_is_L_v": "docs/inconsistencies.md#table-4-2-names"}
+    assert differs == {"flight.sixdof.L_p_is_L_v": "docs/inconsistencies.md#table-4-2-names",
+                       "flight.sixdof.fafb.low_freq_tracking": "docs/inconsistencies.md#sixdof-claims"}
 
 
 def test_the_model_is_what_4_14_says():
@@ -116,3 +117,26 @@ def test_the_section_renders(honest, tmp_path):
     checks = study.sixdof_checks(honest)
     html = rendered_section(checks, sixdof_section(honest, checks), tmp_path)
     assert "appendix" in html and "flight.sixdof.fafb.noise_corner" in html and "<img" in html
+
+
+def _scaled(st, variant, key, factor):
+    maps = {v: dict(m) for v, m in st.appendix.items()}
+    maps[variant][key] = st.appendix[variant][key] * factor
+    return dataclasses.replace(st, appendix=maps)
+
+
+def test_a_shaped_loop_that_moved_T_o_fails(honest):
+    assert not verdicts(study.sixdof_checks(_scaled(honest, "fafb_lowpass", "T_o", 1.05)))[
+        "flight.sixdof.shaping.tracking_kept"]
+
+
+def test_a_static_loop_that_changed_the_low_end_fails(honest):
+    """Static feedback that rejected more at low frequency than the solved loop allows."""
+    v = verdicts(study.sixdof_checks(_scaled(honest, "static", "SoGMd", 0.9)))
+    assert not v["flight.sixdof.static.disturbance_low"] and not v["flight.sixdof.static.disturbance_high"]
+
+
+def test_a_high_pass_share_off_by_ten_per_cent_fails(honest):
+    v = verdicts(study.sixdof_checks(_scaled(honest, "fafb_highpass", "SoGMd", 1.1)))
+    assert not v["flight.sixdof.fafb_highpass.disturbance_share"]
+    assert v["flight.sixdof.fafb.disturbance_share"]

@@ -35,3 +35,22 @@ def test_a_wrong_inner_gain_in_the_netlist_fails():
     assert not v["flight.spice.fafb.fafb.pulse"] and not v["flight.spice.fafb.fafb_lag.pulse"]
     assert not v["flight.spice.fafb.table_4_4.Mp"]
     assert v["flight.spice.fafb.nominal.pulse"]
+
+
+def test_a_wrong_inner_gain_also_fails_the_gust_and_the_norms():
+    ki = fafb.gain(lat.lateral())[0][0]
+    text = netlists.library()
+    broken = text.replace(netlists._num(ki), netlists._num(3 * ki))
+    assert broken != text
+    v = verdicts(study.spice_fafb_checks(study.spice_fafb_study(library=broken)))
+    assert not v["flight.spice.fafb.fafb.gust"] and not v["flight.spice.fafb.fafb_lag.gust"]
+    assert v["flight.spice.fafb.nominal.gust"]
+
+
+def test_gust_reductions_off_by_a_tenth_fail(honest):
+    import dataclasses
+    spice = dict(honest.spice)
+    spice[("fafb", "gust")] = 0.9 * honest.spice[("fafb", "gust")]
+    spice[("fafb", "pulse")] = 0.9 * honest.spice[("fafb", "pulse")]
+    v = verdicts(study.spice_fafb_checks(dataclasses.replace(honest, spice=spice)))
+    assert not any(v[f"flight.spice.fafb.table_4_{t}.{m}"] for t in (4, 5) for m in ("Mp", "e2"))

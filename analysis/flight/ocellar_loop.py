@@ -81,7 +81,7 @@ class LoopSetup:
     chain: object
     table: object                 # AxisTable (roll)
     prediction: object            # CircuitPrediction of the chain
-    gains: np.ndarray             # uW/cm^2 per rad of roll per channel, small signal
+    gains: np.ndarray             # uW/cm^2 per rad of roll per channel: the describing gain at 3 deg
     scale: float                  # V of p_hat per rad/s
     amplitude: float = 0.0        # d_i pulse height (counts)
     sensors: dict = field(default_factory=dict)   # config -> python-control phi -> D
@@ -162,8 +162,9 @@ D_TERMS = {"undamped": "0", "gyro": "V(d_gyro)", "ocelli": "V(d_oc)",
 
 def deck(setup, config, noise_file, amplitude=None, library=None, flicker_phase=0.0, flicker=True,
          linear_scene=False):
-    """The closed loop's netlist for one trial; ``linear_scene`` replaces the scene's table by its
-    small-signal line E_i(0) + g_i phi (the board's own check against its equations)."""
+    """The closed loop's netlist for one trial; ``linear_scene`` replaces the scene's table by the line
+    E_i(0) + g_i phi, g the describing gain at 3 deg the rate scale uses (the board's own check against its
+    equations)."""
     amplitude = setup.amplitude if amplitude is None else amplitude
     lib = library if library is not None else netlists.LIBRARY.read_text()
     tab = setup.table
@@ -235,7 +236,7 @@ class OcellarLoopStudy:
     t: np.ndarray
     trials: dict            # config -> (n_trials, len(t)) phi in ngspice, rad (damped configurations)
     second: dict            # the same trials by the second route (python_nonlinear_trial)
-    quiet: dict             # 'gyro' -> ngspice noise-free; 'ocelli_linear' -> ngspice, the scene's small-signal line
+    quiet: dict             # 'gyro' -> ngspice noise-free; 'ocelli_linear' -> ngspice, the scene's line at its 3 deg describing gain
     quiet_python: dict      # the same from python-control's linear loops
     undamped_poles: np.ndarray
     undamped_routh: int
@@ -276,8 +277,9 @@ def ocellar_loop_study(setup=None, n_trials=N_TRIALS, workers=2, library=None, s
 
 #: the second route's hold rate (its agreement with ngspice is the same at 2 and 10 kHz)
 SECOND_RATE = 2000.0
-#: ngspice against the linear loops, noise-free: the trapezoidal error at TMAX on the 18 rad/s mode,
-#: (w h)^2 / 12 = 7e-6 per step, grows over the lightly damped transient's ~30 cycles to ~2e-4
+#: ngspice against the linear loops, noise-free: the trapezoidal rule's phase error on the lightly damped
+#: 18 rad/s mode is (w h)^3 / 12 per step, w t (w h)^2 / 12 after t; at the largest step h = TMAX over the
+#: 9 s window that is 1.1e-3 rad, about as much of the peak (ngspice's error control takes smaller steps)
 AGREE_QUIET = 1e-3
 #: ngspice against the second route, trial by trial (the same budget; the route's hold adds less)
 AGREE_TRIALS = 1e-3
@@ -295,17 +297,18 @@ def ocellar_loop_checks(st):
     out = []
     for key, what in (("gyro", "the gyro-damped loop, noise-free: ngspice (the board's netlist in the deck, unused) "
                                 "against python-control"),
-                      ("ocelli_linear", "the ocelli-damped loop, noise-free, with the scene's small-signal line: the "
+                      ("ocelli_linear", "the ocelli-damped loop, noise-free, with the scene's line at its 3 deg describing gain: the "
                                         "board's exported netlist in ngspice against its equations ((3.3), (3.5), the "
                                         "TSL14S pole) in python-control")):
         out.append(bound_check(f"flight.ocellar_loop.{key}.vs_equations", "(4.56), (4.60), (3.3)",
                                _peak_error(st.quiet[key], st.quiet_python[key]), AGREE_QUIET, "of the peak", stage=stage,
                                note=what))
-    beta_max = float(st.setup.table.beta_max)
+    strided = st.setup.table.beta[::TABLE_STRIDE]
+    beta_max = float(min(-strided[0], strided[-1]))
     worst = max(float(np.max(np.abs(x))) for x in st.trials.values())
     out.append(bound_check("flight.ocellar_loop.scene_range", "ch. 3.2", worst, beta_max, "rad", stage=stage,
-                           note="largest |phi| of any trial against the scene table's half-range (beyond it the "
-                                "table would extrapolate)"))
+                           note="largest |phi| of any trial against the half-range of the table ngspice reads (every "
+                                f"{TABLE_STRIDE}th pose; beyond it XSPICE's pwl would extrapolate)"))
     mine = {c: metrics(st.t, st.trials[c]) for c in DAMPED}
     ref = {c: metrics(st.t, st.second[c]) for c in DAMPED}
     for c in DAMPED:
@@ -314,24 +317,32 @@ def ocellar_loop_checks(st):
                                stage=stage,
                                note=f"{len(st.trials[c])} noisy trials, each in ngspice against the second route (the "
                                     "linear parts held exactly at 2 kHz, the scene's table on each sample)"))
-        peak = mine[c]["Mp"]
-        dev = AGREE_TRIALS * peak
+        # the trials_two_ways limit, in degrees: each trial's samples may differ by AGREE_TRIALS of that
+        # trial's peak (the second route's); the mean trajectory by as much
+        dev = AGREE_TRIALS * float(np.degrees(np.max(np.abs(st.second[c]))))
         for m, unit in METRIC_UNITS.items():
-            # each sample may move by dev: a mean square by 2 dev rms, a variance (two trajectories' difference)
-            # by 4 dev sd, relative to themselves
+            extra = {}
+            # a mean square moves by 2 dev rms at most, a variance (a trial's difference from the mean, which
+            # both move) by 4 dev sd, each relative to itself; a peak by dev; a settling time by dev over the
+            # mean trajectory's slope where it last leaves the band, plus one sample of the grid
             if m in ("MSE", "MSE_tr", "MSE_ss"):
                 tol, check = 2 * dev / max(math.sqrt(ref[c][m]), dev), relative_check
             elif m == "var":
                 tol, check = 4 * dev / max(math.sqrt(ref[c][m]), dev), relative_check
             elif m == "Mp":
-                tol, check = AGREE_TRIALS, relative_check
+                tol, check = dev / ref[c][m], relative_check
             else:
-                tol, check = 0.05, absolute_check
-            text = TABLE_4_1[c][m]
+                tol, check = dev / _slope_at_settling(st.t, st.second[c], ref[c][m]) + 1.0 / GRID_RATE, absolute_check
+            if c == "gyro" and m == "Mp":
+                extra = versus_text(None)      # the pulse is sized to the table's value: no comparison
+            else:
+                extra = versus_text(TABLE_4_1[c][m], measured=mine[c][m], rel=TEXT_REL, explained_by="table-4-1")
             out.append(check(f"flight.ocellar_loop.{c}.{m}", "table 4.1", mine[c][m], ref[c][m], tol, unit,
-                             stage=stage, **versus_text(text, measured=mine[c][m], rel=TEXT_REL,
-                                                        explained_by="table-4-1"),
-                             note=f"{_LABEL[m]} of the {len(st.trials[c])} trials in ngspice against the second route's"))
+                             stage=stage, **extra,
+                             note=f"{_LABEL[m]} of the {len(st.trials[c])} trials in ngspice against the second route's"
+                                  + (f"; the impulse is sized so that the gyro loop's model has the table's peak "
+                                     f"({TABLE_4_1[c][m]:g} deg): not a comparison" if c == "gyro" and m == "Mp"
+                                     else "")))
     for m in ("Mp", "ts", "var"):
         order, expected = _rank({c: mine[c][m] for c in DAMPED}), _rank({c: ref[c][m] for c in DAMPED})
         text = _rank({c: TABLE_4_1[c][m] for c in DAMPED})
@@ -354,6 +365,14 @@ def ocellar_loop_checks(st):
 _LABEL = {"MSE": "the mean trajectory's mean-squared error", "MSE_tr": "its transient part's",
           "MSE_ss": "its steady part's", "var": "the variance about the mean trajectory", "Mp": "the mean trajectory's "
           "peak", "ts": "the mean trajectory's settling time into +-2 deg"}
+
+
+def _slope_at_settling(t, trials, ts):
+    """|d phi/dt| (deg/s) of the mean trajectory where it last leaves the settling band, at least 1 deg/s
+    (a trajectory that grazes the band's edge has no well-defined crossing)."""
+    mean = np.degrees(np.atleast_2d(trials).mean(axis=0))
+    k = int(np.clip(np.searchsorted(t, T_IMPULSE + ts), 1, len(t) - 2))
+    return max(abs(mean[k + 1] - mean[k - 1]) / (t[k + 1] - t[k - 1]), 1.0)
 
 
 def _peak_error(a, b):

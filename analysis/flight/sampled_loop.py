@@ -8,7 +8,7 @@ ocelli, which an analog loop filters and a sampled one aliases.
   the command seen by the plant; disturbances are attenuated where |S| < 1/sqrt 2, and the rejection
   bandwidth is the lowest frequency at which |S| rises through 1/sqrt 2. Analog: S(jw) of the linear
   loop (python-control), and again by ngspice's ``.ac`` of the deck with the board in it (the scene's
-  small-signal line, the board linearised at its operating point). Digital: the plant and each sensor
+  line at its 3 deg describing gain, the board linearised at its operating point). Digital: the plant and each sensor
   discretised with the hold (``c2d``, exact), the law applied to the samples, S(e^{jwT}) below Nyquist.
 * **Flicker**: the ripple the board's roll row passes into the D term for a ripple of depth d on every
   photodiode at the scene's own irradiances (the linear model per channel); analog, its roll amplitude
@@ -36,7 +36,9 @@ PERIODS_S = (0.012, 0.016, 0.020)
 MAINS_HZ = (100.0, 120.0)
 FLICKER_DEPTH = ol.FLICKER_DEPTH
 SENSORS = ("gyro", "ocelli")
-#: ngspice's AC of the analog loop against python-control's S(jw)
+#: ngspice's AC of the analog loop against python-control's S(jw): the linear model leaves out the
+#: op-amps' finite loop gain (the characterisation's fidelity budget, 0.05 % of the D term), which the
+#: loop passes to S amplified by up to its |S| peak (15 in the ocelli loop): below 1e-3
 AGREE_AC = 1e-3
 
 
@@ -195,6 +197,7 @@ class SampledStudy:
     d_ripple: dict           # f -> |D-term ripple| (rad/s) at the scene's irradiances
     leak_model: float        # |D ripple| at 100 Hz, the scene's irradiances, linear model (rad/s)
     leak_board: float        # the same from ngspice's AC solve of the board (rad/s)
+    cancellation: float      # sum of the channels' ripples' sizes over the size of their sum
 
 
 def _board_leak(setup, f=100.0):
@@ -210,11 +213,14 @@ def _board_leak(setup, f=100.0):
     res = run_deck("* flicker on the scene's irradiances\n" + chain.text + "\n".join(lines),
                    [Analysis(f"ac lin 1 {f:g} {f:g}", [vec])], name="scene_flicker")[0]
     board = float(np.abs(np.asarray(res[vec.lower()])[0])) / setup.scale
-    return abs(_flicker_d(setup, f)), board
+    per, _ = ol._noise_path(setup, "ocelli")
+    terms = [FLICKER_DEPTH * complex(np.squeeze(p(2j * np.pi * f))) for p in per]
+    return abs(_flicker_d(setup, f)), board, sum(abs(x) for x in terms) / abs(sum(terms))
 
 
 def _spice_s(setup):
-    """|u_tilde / d_i| of the analog ocelli loop by ngspice's AC (the scene's small-signal line)."""
+    """|u_tilde / d_i| of the analog ocelli loop by ngspice's AC over 0.01-1000 rad/s (the scene's line at
+    its 3 deg describing gain)."""
     import tempfile
     from pathlib import Path
     with tempfile.TemporaryDirectory(prefix="bioflight-ac-") as work:
@@ -223,7 +229,7 @@ def _spice_s(setup):
         np.savetxt(noise, np.column_stack([t, cols]), fmt="%.9g")
         deck = ol.deck(setup, "ocelli", noise, amplitude=0.0, flicker=False, linear_scene=True)
         deck = deck.replace("Vdi d_i 0 PWL(", "Vdi d_i 0 AC 1 PWL(")
-        res = run_deck(deck, [Analysis("ac dec 40 0.0159155 159.155", ["v(u_tilde)"])], name="analog_s",
+        res = run_deck(deck, [Analysis("ac dec 40 0.00159155 159.155", ["v(u_tilde)"])], name="analog_s",
                        keep_dir=work)[0]
     return 2 * np.pi * np.real(res["frequency"]), np.abs(res["v(u_tilde)"])
 
@@ -254,21 +260,25 @@ def sampled_study(setup=None):
             sim[(f, period)] = _simulated_flicker(setup, f, period)
         for period in PERIODS_S:
             alias[(f, period)] = alias_hz(f, period)
-    leak_model, leak_board = _board_leak(setup)
+    leak_model, leak_board, cancel = _board_leak(setup)
     return SampledStudy(setup, bw, peak, stab, t_max, t_pade, mag, py, w, flick, sim, alias, ripple, leak_model,
-                        leak_board)
+                        leak_board, cancel)
 
 
 #: the hold as half a period of delay: exact for the hold's phase; what it leaves out is its sinc
 #: droop, (w T / 2)^2 / 6 at the crossover (below 0.5 % for w T / 2 < 0.17, the boundaries' size at the
-#: loop's 18 rad/s), and the sampling of the sensor, whose aliases sit far above the loop's band
+#: loop's 18 rad/s), and the sampling of the sensor, whose aliases the estimate does not bound; four
+#: times the droop's share is allowed for them
 PADE_REL = 0.02
 #: the simulated ripple against the loop's gain at the alias: a lock-in over 30 s of a discrete
 #: simulation (leakage below 1e-3) and the transient's tail
 FLICKER_REL = 0.02
-#: the board's leak by ngspice's AC solve against the linear model (the op-amps' finite gain, output
-#: resistance and common-mode error are not in the model: the robustness section's own budget)
-LEAK_REL = 0.05
+#: the board's leak by ngspice's AC solve against the linear model. The channels are the same circuit, so
+#: an error common to them (the op-amps' finite gain and output resistance: the characterisation's
+#: fidelity budget, 0.05 %) stays that share of their difference; the difference amplifier's common-mode
+#: error (1/CMRR of the ISL28208 model) acts on the channels' common ripple, which is the cancellation
+#: ratio sum |terms| / |sum| times the difference. The limit is twice the sum of the two.
+CHANNEL_FIDELITY = 5e-4
 
 
 def sampled_checks(st):
@@ -294,11 +304,15 @@ def sampled_checks(st):
                                    note=f"max |S| of the analog {sensor} loop ({st.peak[(sensor, None)]:.3g}) over the "
                                         f"loop sampled every {1000 * period:g} ms ({st.peak[(sensor, period)]:.3g}): "
                                         "the hold's lag can only raise the disturbance amplification near crossover"))
-    out.append(relative_check("flight.sampled.flicker_leak_vs_board", "ch. 3.1", st.leak_model, st.leak_board, LEAK_REL,
-                              "rad/s", stage=stage,
+    from bioflight.analysis.devices.isl28208 import open_loop
+    cm_error = float(open_loop(0.0)[2])
+    out.append(relative_check("flight.sampled.flicker_leak_vs_board", "ch. 3.1", st.leak_model, st.leak_board,
+                              2 * (CHANNEL_FIDELITY + st.cancellation * cm_error), "rad/s", stage=stage,
                               note="the D-term ripple a 100 Hz flicker makes on the scene's irradiances at level "
                                    "flight (unequal, so the roll row does not cancel it): the linear model against "
-                                   "ngspice's AC solve of the board, over the rate scale"))
+                                   "ngspice's AC solve of the board, over the rate scale; the channels' ripples "
+                                   f"cancel by a ratio of {st.cancellation:.3g}, which multiplies the difference "
+                                   f"amplifier's common-mode error ({cm_error:.2g})"))
     for f in MAINS_HZ:
         for period in FLICKER_PERIODS_S:
             out.append(relative_check(f"flight.sampled.flicker_{f:.0f}Hz_{1000 * period:g}ms", "(4.56), ch. 3.1",

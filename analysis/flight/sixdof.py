@@ -1,8 +1,9 @@
 """The generic 6-DOF quadrotor of ch. 4.2.1 (issue 11, item 1): T_o (4.44), S_o G_Md (4.45) and
 S_o G_Mn (4.48) from appendix A's forms against the blocks interconnected in python-control, for
 the nominal loop, static force feedback, FAFB and FAFB with the two shaping filters; the closed-loop
-poles against the per-axis solution of the inner loop; and the text's claims about figs 4.10,
-4.15, 4.16 and 4.19 measured against what the solved loop predicts."""
+poles against the per-axis solution of the inner loop; and the text's claims about the singular-value
+plots of figs 4.10, 4.15, 4.16 and 4.19 measured against what the solved loop predicts (their time
+histories are drawn, not checked)."""
 
 from dataclasses import dataclass
 
@@ -13,6 +14,13 @@ from scipy.optimize import brentq
 from bioflight.analysis.flight.roll import AGREE, OMEGA, match_poles
 from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check, versus_text
 from bioflight.models.flight import sixdof as sd
+
+#: the first-order pole-shift estimate (detuning) is allowed this many times over for what it leaves out
+SHIFT_MARGIN = 2.0
+#: "no degradation", "unaffected": within a tenth of a dB of the reference curve
+TRACKING_DB = 0.1
+#: "approximately 1 rad/s", read off a log-frequency plot over five decades: within half of it
+CORNER_READING = 0.5
 
 __all__ = ["VARIANTS", "SixDofStudy", "sixdof_study", "sixdof_checks", "sigma_max", "detuning", "bandwidth",
            "noise_corner", "T_END", "DOUBLET_RAD", "NOISE_SD", "NOISE_SEED"]
@@ -29,7 +37,8 @@ DOUBLET_RAD = 0.2
 GUST_AT = 8.0
 T_END = 16.0
 #: fig. 4.19's noisy acceleration estimate: white noise of this sd on every channel of M xdot at
-#: 100 Hz (an assumption of the size of the dissertation array's pdot floor, 0.49 rad/s^2), seeded
+#: 100 Hz, seeded (an assumption: the size of the dissertation array's pdot bound, 0.49 rad/s^2, from
+#: analysis/accel/board_design.candidates, which analysis/flight/indi.py reads)
 NOISE_SD = 0.5
 NOISE_SEED = 419
 
@@ -194,27 +203,40 @@ def sixdof_checks(st):
         fmax = 1.0 if kind is None else sd.SHAPING_GAIN
         predicted = np.abs(1.0 / (1.0 + f * k))
         ratio = sigma_max(st.appendix[name]["SoGMd"]) / nominal
-        tol = 2 * detuning(m, fmax, k)
-        text = ("attenuation of disturbances across all frequencies" if kind is None else
-                "filtering diminishes or improves disturbance rejection over the band it attenuates or amplifies")
+        tol = SHIFT_MARGIN * detuning(m, fmax, k)
+        if kind is None:
+            text, holds = "attenuation of disturbances across all frequencies", bool(np.all(ratio < 1))
+        else:
+            # against unshaped FAFB: lower where the filter amplifies, higher where it attenuates (by more
+            # than 6 dB: near |F| = 1 the filter's phase decides, |1 + F| can fall below 2 with |F| above 1)
+            unshaped = sigma_max(st.appendix["fafb"]["SoGMd"]) / nominal
+            gain = np.abs(f)
+            holds = bool(np.all((ratio < unshaped)[gain > 2]) and np.all((ratio > unshaped)[gain < 0.5]))
+            text = "filtering diminishes or improves disturbance rejection over the band it attenuates or amplifies"
         out.append(bound_check(f"flight.sixdof.{name}.disturbance_share", "(4.45), (4.40)",
                                float(np.max(np.abs(ratio / predicted - 1))), tol, "relative", stage=stage,
-                               **versus_text(text, agreement="agrees"),
+                               **versus_text(text, agreement="agrees" if holds else "differs",
+                                             explained_by="sixdof-claims"),
                                note="sigma_max(S_o G_Md) over the nominal loop's against |1/(1 + F(jw) K_i M B)|, the "
-                                    "share of a disturbance the solved inner loop leaves; limit twice the shift of the "
-                                    "axes' slowest poles (their natural derivatives shrink too)"))
+                                    "share of a disturbance the solved inner loop leaves; the natural derivatives shrink "
+                                    "too, moving the axes' slowest poles by a first-order shift (detuning), allowed "
+                                    f"{SHIFT_MARGIN:g} times over for the second order"))
     ratio = sigma_max(st.appendix["static"]["SoGMd"]) / nominal
-    tol = 2 * detuning(m, 1.0, k)
-    out.append(absolute_check("flight.sixdof.static.disturbance_high", "(A.16)", ratio[-1], 1 / (1 + k), tol,
+    slowest, fastest = _pole_span(m)
+    # the ends of the band sit (omega/pole)^2 from the limits 1/(1+k) (far above every pole) and 1 (far below)
+    tol_high = (fastest / st.omega[-1]) ** 2
+    tol_low = (st.omega[0] / slowest) ** 2
+    out.append(absolute_check("flight.sixdof.static.disturbance_high", "(A.16)", ratio[-1], 1 / (1 + k), tol_high,
                               "of nominal", stage=stage,
                               **versus_text("improvements in disturbance rejection for high frequency inputs",
-                                            agreement="agrees"),
+                                            agreement="agrees" if ratio[-1] < 1 else "differs",
+                                            explained_by="sixdof-claims"),
                               note=f"sigma_max(S_o G_Md) of static force feedback over nominal at {st.omega[-1]:g} rad/s: "
-                                   "the inner loop halves the disturbance"))
-    out.append(absolute_check("flight.sixdof.static.disturbance_low", "(A.16)", ratio[0], 1.0, tol, "of nominal",
+                                   "the inner loop halves the disturbance; limit (fastest pole / omega)^2"))
+    out.append(absolute_check("flight.sixdof.static.disturbance_low", "(A.16)", ratio[0], 1.0, tol_low, "of nominal",
                               stage=stage,
                               note=f"the same at {st.omega[0]:g} rad/s: it halves the attitude loop's gain too, so at low "
-                                   "frequency nothing is gained"))
+                                   "frequency nothing is gained; limit (omega / slowest controlled pole)^2"))
     bw_nom, bw_static = st.bandwidth["nominal"], st.bandwidth["static"]
     out.append(relative_check("flight.sixdof.static.tracking_slowed", "(4.35), (A.15)", bw_static / bw_nom,
                               _second_order_bw(m, "static") / _second_order_bw(m, "nominal"), 1e-6, "of nominal",
@@ -223,34 +245,42 @@ def sixdof_checks(st):
                               note=f"-3 dB bandwidth of phi/phi_r, static force feedback over nominal ({bw_static:.3g} "
                                    f"against {bw_nom:.3g} rad/s), against the second-order formula with the shrunk "
                                    "coefficients"))
-    limit = 20 * np.log10(1 + tol)
+    limit = 20 * np.log10(1 + SHIFT_MARGIN * detuning(m, 1.0, k))
     to_nom = sigma_max(st.appendix["nominal"]["T_o"])
     to_fafb = sigma_max(st.appendix["fafb"]["T_o"])
-    out.append(bound_check("flight.sixdof.fafb.tracking_kept", "(4.44)",
-                           float(np.max(np.abs(20 * np.log10(to_fafb / to_nom)))), limit, "dB", stage=stage,
-                           **versus_text("no degradation of reference tracking", agreement="agrees"),
+    kept = float(np.max(np.abs(20 * np.log10(to_fafb / to_nom))))
+    out.append(bound_check("flight.sixdof.fafb.tracking_kept", "(4.44)", kept, limit, "dB", stage=stage,
+                           **versus_text("no degradation of reference tracking",
+                                         agreement="agrees" if kept < TRACKING_DB else "differs",
+                                         explained_by="sixdof-claims"),
                            note="largest |sigma_max(T_o) FAFB - nominal| over frequency; the feedforward passes the "
                                 "command, only the halved natural derivatives differ"))
     shaped = max(float(np.max(np.abs(20 * np.log10(sigma_max(st.appendix[v]["T_o"]) / to_fafb))))
                  for v in ("fafb_lowpass", "fafb_highpass"))
     out.append(bound_check("flight.sixdof.shaping.tracking_kept", "(4.44)", shaped,
-                           20 * np.log10(1 + 2 * detuning(m, sd.SHAPING_GAIN, k)), "dB", stage=stage,
-                           **versus_text("the tracking performance is unaffected by the filtering", agreement="agrees"),
+                           20 * np.log10(1 + SHIFT_MARGIN * detuning(m, sd.SHAPING_GAIN, k)), "dB", stage=stage,
+                           **versus_text("the tracking performance is unaffected by the filtering",
+                                         agreement="agrees" if shaped < TRACKING_DB else "differs",
+                                         explained_by="sixdof-claims"),
                            note="largest |sigma_max(T_o)| difference of the shaped loops from unshaped FAFB"))
     yaw = sd.OUTPUTS.index("r")
     low = {v: abs(st.appendix[v]["T_o"][0, yaw, yaw]) for v in ("nominal", "fafb")}
-    expected = _yaw_dc(m, "fafb", k)
-    out.append(absolute_check("flight.sixdof.fafb.low_freq_tracking", "(4.44)", 20 * np.log10(low["fafb"]),
-                              20 * np.log10(expected), 0.01, "dB", stage=stage,
-                              **versus_text("at low frequencies T_o is closer to 0 dB for FAFB than for the nominal case",
-                                            agreement="agrees" if abs(np.log(low["fafb"])) < abs(np.log(low["nominal"]))
-                                            else "differs"),
-                              note=f"|T_o| of yaw rate at {st.omega[0]:g} rad/s: FAFB {20 * np.log10(low['fafb']):.3f} dB, "
-                                   f"nominal {20 * np.log10(low['nominal']):.3f} dB; expected the solved loop's DC gain "
-                                   "b'K_r / (b'K_r - a'); the roll and pitch entries are 0 dB in both"))
+    sig = {v: sigma_max(st.appendix[v]["T_o"][:1])[0] for v in ("nominal", "fafb")}
+    expected = _yaw_tracking(m, "fafb", st.omega[0], k)
+    closer = abs(np.log(sig["fafb"])) < abs(np.log(sig["nominal"])) - 1e-9
+    out.append(relative_check("flight.sixdof.fafb.low_freq_tracking", "(4.44)", low["fafb"], expected, 1e-6,
+                              "of 1", stage=stage,
+                              **versus_text("at low frequencies the singular value plot of T_o is closer to 0 dB for FAFB "
+                                            "than for the nominal case", agreement="agrees" if closer else "differs",
+                                            explained_by="sixdof-claims"),
+                              note=f"|T_o| of yaw rate at {st.omega[0]:g} rad/s against b'K_r / (jw + b'K_r - a') of the "
+                                   f"solved loop (FAFB {20 * np.log10(low['fafb']):.3f} dB, nominal "
+                                   f"{20 * np.log10(low['nominal']):.3f} dB: closer to 0 dB); but sigma_max(T_o), which "
+                                   f"the text plots, is {20 * np.log10(sig['fafb']):.4f} dB for FAFB and "
+                                   f"{20 * np.log10(sig['nominal']):.4f} dB nominal: phi <- p_r sets it in both"))
     corner = st.noise_corner
     out.append(relative_check("flight.sixdof.fafb.noise_corner", "(4.48)", corner, abs(_yaw_pole(m, "fafb", k)), 1e-3,
-                              "rad/s", stage=stage, **versus_text(1.0, measured=corner, rel=0.5),
+                              "rad/s", stage=stage, **versus_text(1.0, measured=corner, rel=CORNER_READING),
                               note="-3 dB frequency of sigma_max(S_o G_Mn), the text's noise roll-off \"at approximately 1 "
                                    "rad/s\"; expected the yaw loop's pole, which carries the largest noise gain, "
                                    "b'K_r - a' with the halved natural derivative"))
@@ -279,6 +309,14 @@ def _yaw_pole(m, mode, k=1.0):
     return a - b * m.params["K_r"]
 
 
-def _yaw_dc(m, mode, k=1.0):
+def _yaw_tracking(m, mode, w, k=1.0):
+    """|r / r_ref| of the solved loop's yaw axis at w: b'K_r / (jw + b'K_r - a')."""
     a, b = _shrunk(m, mode, k, "N_r", "N_Y")
-    return b * m.params["K_r"] / (b * m.params["K_r"] - a)
+    return abs(b * m.params["K_r"] / (1j * w + b * m.params["K_r"] - a))
+
+
+def _pole_span(m):
+    """The slowest and the fastest pole magnitudes of the controlled axes (roll, pitch, yaw) of the two
+    loops compared, nominal and static feedback."""
+    p = np.abs(np.concatenate([sd.axis_poles(m, mode)[3:] for mode in ("nominal", "static")]))
+    return float(np.min(p)), float(np.max(p))

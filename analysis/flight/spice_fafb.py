@@ -27,6 +27,9 @@ __all__ = ["PULSE_S", "EDGE_S", "LOOPS", "SpiceFafbStudy", "spice_fafb_study", "
 
 PULSE_S = 0.01
 EDGE_S = 0.001
+#: see spice_fafb_checks
+REDUCTION_POINTS = 200 * AGREE_PEAK
+TEXT_POINTS = 5.0
 #: loop -> the inner-loop line of the deck (u from u_r) and python-control's closed loop
 LOOPS = {
     "nominal": ("Bu u 0 V=V(u_r)", lambda m: fafb.closed_loop(m, "nominal")),
@@ -94,7 +97,7 @@ def spice_fafb_study(library=None, model=None):
                                d_v=_pwl(pwl["gust"]) if case == "gust" else "0", inner=inner)
             res = run_deck("\n".join([lib, deck, OPTIONS]),
                            [Analysis(f"tran 1m {T_END:g} 0 {TMAX:g} uic", [vec])], name=f"{name}_{case}")[0]
-            sp[(name, case)] = np.interp(t, res["time"], res[vec], left=np.nan)
+            sp[(name, case)] = np.interp(t, res["time"], res[vec], left=np.nan, right=np.nan)
             u = np.zeros((sys.ninputs, len(t)))
             u[channel] = sample[case]
             py[(name, case)] = ct.forced_response(sys, t, u).outputs[row]
@@ -116,10 +119,13 @@ def spice_fafb_checks(st):
         ref = reduction(st.python[("nominal", case)], st.python[("fafb", case)], st.t)
         for key, text in table.items():
             out.append(absolute_check(f"flight.spice.fafb.{'table_4_4' if case == 'pulse' else 'table_4_5'}.{key}",
-                                      "table 4.4" if case == "pulse" else "table 4.5", mine[key], ref[key], 0.01,
-                                      "% reduction", stage=stage,
-                                      **versus_text(text, measured=mine[key], absolute=5.0,
+                                      "table 4.4" if case == "pulse" else "table 4.5", mine[key], ref[key],
+                                      REDUCTION_POINTS, "% reduction", stage=stage,
+                                      **versus_text(text, measured=mine[key], absolute=TEXT_POINTS,
                                                     explained_by=None if case == "pulse" else "gust-rejection"),
                                       note=f"FAFB's {'peak' if key == 'Mp' else '2-norm'} reduction from the ngspice "
-                                           "waveforms against the same from python-control's"))
+                                           "waveforms against the same from python-control's; limit: both waveforms "
+                                           "within AGREE_PEAK of their peaks move 100 (1 - a/b) by at most 200 "
+                                           "AGREE_PEAK points; beside the flights' means of ten, quoted to whole per "
+                                           f"cent, agreement within {TEXT_POINTS:g} points"))
     return out

@@ -62,9 +62,10 @@ def peak_error(a, b):
 
 
 def _tran(deck, vectors, t, name):
-    """ngspice's waveforms on ``t``; nan before its first point (with ``uic`` it writes none at t = 0)."""
+    """ngspice's waveforms on ``t``; nan before its first point (with ``uic`` it writes none at t = 0) and
+    after its last (a run that stopped short is not held at its last value)."""
     res = run_deck(deck, [Analysis(f"tran 1m {T_END:g} 0 {TMAX:g} uic", vectors)], name=name)[0]
-    return {v: np.interp(t, res["time"], res[v], left=np.nan) for v in vectors}
+    return {v: np.interp(t, res["time"], res[v], left=np.nan, right=np.nan) for v in vectors}
 
 
 def _ac(deck, vectors, name):
@@ -113,10 +114,13 @@ def spice_loop_study(library=None, model=None):
     sp[("roll", "ac")] = np.array([res["v(pdot)"], res["v(phi)"]])
     ga = roll.actuator()
     py[("roll", "ac")] = np.array([np.squeeze(ga(1j * w)), np.squeeze(ga(1j * w)) / (1j * w) ** 2])
+    outs = states + ["v(vdot)", "v(pdot)"]
     w2, res = _ac("\n".join([lib, "Vu u 0 dc 0 ac 1", "Vdv d_v 0 0", "Vdp d_p 0 0",
-                             "X1 u d_v d_p v p phi vdot pdot lateral_plant"]), states, "lateral_ac")
-    sp[("lateral", "ac")] = np.array([res[v] for v in states])
-    py[("lateral", "ac")] = np.squeeze(model.system()(1j * w2))[:, 0, :]
+                             "X1 u d_v d_p v p phi vdot pdot lateral_plant"]), outs, "lateral_ac")
+    sp[("lateral", "ac")] = np.array([res[v] for v in outs])
+    x_u = np.squeeze(model.system()(1j * w2))[:, 0, :]                       # (3, n): the states per unit u
+    accel = lat.M @ (model.A @ x_u + model.B[:, :1])                         # M xdot = M (A x + B u) per unit u
+    py[("lateral", "ac")] = np.vstack([x_u, accel])
     return SpiceLoopStudy(t, sp, py, w, current)
 
 
@@ -124,7 +128,8 @@ def spice_loop_checks(st):
     stage = "flight: SPICE loops"
     refs = {"roll": "(4.56), (4.60)", "lateral": "(4.56), (4.62)"}
     what = {"step": "a unit step in phi_r, closed loop", "impulse": "a unit impulse in d_i, closed loop",
-            "ac": "the open plant's frequency response from the command, 0.01-1000 rad/s"}
+            "ac": "the open plant's frequency response from the command, 0.01-1000 rad/s (the lateral plant's "
+                  "(v, p, phi) and the accelerometers' (vdot, pdot) with their feedthrough)"}
     out = []
     for (plant, case), wave in st.spice.items():
         ref = st.python[(plant, case)]

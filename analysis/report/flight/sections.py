@@ -97,7 +97,7 @@ characteristic polynomial written from the matrix entries. L_R is {st.l_r_db:.1f
 
 
 def fafb_section(st, checks):
-    from bioflight.analysis.flight.fafb import GUST_S, T_END, reductions
+    from bioflight.analysis.flight.fafb import GUST_S, TABLE_4_4, TABLE_4_5, T_END, reductions
     red = reductions(st)
     return f"""<p>Static force feedback (4.34) and force-adaptive feedback (4.40) with K_i = pinv(M B) (4.41) inside the
 attitude law, on the lateral model (<code>models/flight/fafb.py</code>). The accelerometers read M xdot, which depends
@@ -107,9 +107,11 @@ and again by python-control's <code>feedback</code> (which inverts the loop's I 
 <p>What the solution says: FAFB removes at once {100 * (1 - 1 / (1 + st.k)):.0f} % of an actuator disturbance and
 passes the command; static feedback removes the same share of the disturbance but cuts the command by as much
 (the "less responsive" loop of (4.35)). After a unit actuator impulse the model's roll peak falls by
-{red['impulse']['Mp']:.1f} % and its 2-norm by {red['impulse']['e2']:.1f} % (flights, table 4.4: 54 % and 48 %).
+{red['impulse']['Mp']:.1f} % and its 2-norm by {red['impulse']['e2']:.1f} % (flights, table 4.4: {TABLE_4_4['Mp']:g} % and
+{TABLE_4_4['e2']:g} %).
 After a {GUST_S:g} s, 1 m/s lateral gust the lateral position's peak falls by {red['gust']['Mp']:.1f} % and its norm
-({T_END:g} s) by {red['gust']['e2']:.1f} % (flights, table 4.5: 81 % and 82 %): with no position loop the vehicle
+({T_END:g} s) by {red['gust']['e2']:.1f} % (flights, table 4.5: {TABLE_4_5['Mp']:g} % and {TABLE_4_5['e2']:g} %): with
+no position loop the vehicle
 moves with the air whatever the inner loop does. <a href="#why-gust-rejection">Why the flights' gust numbers cannot come
 from this loop, and what they would need</a>.</p>
 {_shape_html(st)}
@@ -205,7 +207,7 @@ first-order accurate in time. The closed loops' step in phi_r and impulse in d_i
 
 def spice_fafb_section(st, checks):
     """FAFB's inner loop in ngspice, algebraic and lagged (issue 12, item 2)."""
-    from bioflight.analysis.flight.fafb import GUST_S
+    from bioflight.analysis.flight.fafb import GUST_S, TABLE_4_4, TABLE_4_5
     from bioflight.analysis.flight.spice_fafb import PULSE_S, reduction
     from bioflight.models.flight.fafb import SENSOR_POLE_HZ
     pulse = reduction(st.spice[("nominal", "pulse")], st.spice[("fafb", "pulse")], st.t)
@@ -217,8 +219,9 @@ equations, as the python model solves it by hand. A second version (<code>fafb_i
 through the sensors' {SENSOR_POLE_HZ:g} Hz pole first. Each loop gets table 4.4's actuator disturbance (a {PULSE_S * 1e3:g}
 ms pulse of unit area: a source cannot be a Dirac impulse) and table 4.5's {GUST_S:g} s, 1 m/s gust; python-control's
 closed loops get the same inputs. From the ngspice waveforms FAFB lowers the roll peak by {pulse['Mp']:.1f} % and its
-norm by {pulse['e2']:.1f} % (flights: 54 %, 48 %), and the gust's position peak by {gust['Mp']:.1f} % and norm by
-{gust['e2']:.1f} % (flights: 81 %, 82 %; <a href="#why-gust-rejection">why they differ</a>).</p>
+norm by {pulse['e2']:.1f} % (flights: {TABLE_4_4['Mp']:g} %, {TABLE_4_4['e2']:g} %), and the gust's position peak by
+{gust['Mp']:.1f} % and norm by {gust['e2']:.1f} % (flights: {TABLE_4_5['Mp']:g} %, {TABLE_4_5['e2']:g} %;
+<a href="#why-gust-rejection">why they differ</a>).</p>
 {figure_html(plots.spice_fafb(st), "FAFB in ngspice", "nominal, FAFB and FAFB through the sensors' pole, ngspice and "
              "python-control")}
 {checks_table(checks)}"""
@@ -235,6 +238,14 @@ def ocellar_loop_section(st, checks):
                    + "".join(f"<td>{mine[c][m]:.3g} <span class=muted>({ol.TABLE_4_1[c][m]:g})</span></td>"
                              for m in ol.METRIC_UNITS) + "</tr>" for c in ol.DAMPED)
     poles = ", ".join(f"{p.real:.3g}{p.imag:+.3g}j" for p in st.undamped_poles if p.real > 0)
+    verdict = {c.name: c.passed for c in checks}
+    two = all(v for k, v in verdict.items() if k.endswith("trials_two_ways"))
+    eqs = verdict.get("flight.ocellar_loop.ocelli_linear.vs_equations", False)
+    agree_text = ("they agree within the checks' limits" if two else "they do <b>not</b> agree (see the checks)") + (
+        ", and without noise, with the scene's table replaced by the line of its 3 deg describing gain, the board in "
+        "ngspice " + ("agrees" if eqs else "does <b>not</b> agree") + " with its own equations ((3.3), (3.5), the TSL14S "
+        "pole).")
+    undamped_text = f"is unstable (poles {esc(poles)})" if poles else "is stable"
     s = st.setup
     return f"""<p>Table 4.1's flights in ngspice: one deck holds the ocellar board's own exported netlist, the roll
 plant of <code>spice/flight/flight.lib</code> (G_A (4.60), G_P = 1/s^2) and the law, with the roll angle setting
@@ -249,18 +260,18 @@ predictions. Each trial draws (seeded) a {ol.FLICKER_HZ:g} Hz flicker of depth {
 phase, white luminance noise of relative sd {ol.LUMINANCE_NOISE:g} per photodiode and the gyro's rate noise (the
 sizes are assumptions).</p>
 <p>Every trial is run twice: in ngspice, and by a second route in python that holds the same linear parts exactly and
-reads the same scene table at each sample; they agree within the checks' limits, and without noise, with the scene's
-small-signal line in place of its table, the board in ngspice agrees with its own equations ((3.3), (3.5), the TSL14S
-pole). Without a D term the loop is unstable (poles {esc(poles)}), where the text calls it marginally stable.</p>
+reads the same scene table at each sample; {agree_text} Without a D term the loop {undamped_text}, where the text calls
+it marginally stable.</p>
 <table><tr><th class=l>D term ({len(next(iter(st.trials.values())))} trials)</th>{head}</tr>{rows}</table>
 <p class=muted>ngspice, and in brackets table 4.1. MSE over the {ol.T_END - ol.T_IMPULSE:g} s after the impulse,
 MSE_tr over its first {ol.T_TRANSIENT:g} s, MSE_ss the rest, all of the mean trajectory (deg^2); var about the mean
 (deg^2); Mp of the mean trajectory (deg); ts into +-{ol.SETTLE_DEG:g} deg (s). <a href="#why-table-4-1">Why the
 numbers and two of the rankings differ</a>.</p>
 <p>The peaks' ordering hangs on a few milliseconds: the board's estimate lags the gyro model's, and a gyro read
-{1000 * st.gyro_delay_match:.1f} ms late (the model's is {1000 * MPU6000_DLPF3.read_delay:g} ms) would give the gyro loop the ocelli loop's peak -- the text's ordering, ocelli below gyro, needs the
-flights' gyro to have been at least that much older than the ocelli, which one 12-20 ms control period easily is
-(see also the characterisation's phase comparison, fig. 3.10).</p>
+{1000 * st.gyro_delay_match:.1f} ms late (the model's is {1000 * MPU6000_DLPF3.read_delay:g} ms) would give the gyro
+loop the ocelli loop's peak. The text's ordering, ocelli below gyro, needs the flights' gyro reading to have reached
+the law at least that much later than the ocelli's estimate; the text gives neither path's latency, and its fig. 3.10
+(the ocelli leading the gyro by 50 deg) points that way (see the characterisation's phase comparison).</p>
 {figure_html(plots.ocellar_loop_trials(st), "table 4.1 in ngspice", "roll after the actuator impulse: the trials' band "
              "and mean per D term")}
 {checks_table(checks)}"""
@@ -290,7 +301,7 @@ compared closed continuously and sampled every T with the command held (the plan
 exactly with the hold, the law applied to the samples). Disturbances at the actuator are attenuated where
 |S| = |1/(1 + L)| &lt; 1/sqrt 2; the table gives the rejection bandwidth (rad/s, where |S| rises through -3 dB) and
 the largest |S| (the amplification near crossover), and the longest period that keeps each loop stable (by the
-sampled loop's poles; the hold as a half-period Pade delay gives the same within a per cent). The analog ocelli
+sampled loop's poles; the hold as a half-period Pade delay gives the same within the check's 2 %). The analog ocelli
 loop's |S| is also computed by ngspice's AC analysis of the deck with the board in it.</p>
 <table><tr><th class=l>D term</th><th>analog</th>{head}<th>longest stable T</th></tr>{rows}</table>
 <p>The rejection bandwidth hardly moves with sampling; what the hold's lag costs is the peak of |S|, and then
