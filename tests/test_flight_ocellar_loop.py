@@ -145,3 +145,13 @@ def test_swapped_noise_fails_the_variance_ranking(honest):
     trials["gyro"] = g.mean(axis=0) + 3 * (o - o.mean(axis=0))
     v = _v(dataclasses.replace(honest, trials=trials))
     assert not v["flight.ocellar_loop.rank.var"]
+
+
+def test_the_optic_flow_sweep_holds_the_assumed_model_and_more_lag_settles_later(setup, honest):
+    dep = honest.of_dependence
+    from bioflight.models.flight import damping
+    t = ol._times()
+    m = ol.metrics(t, ol._pulse_response(ol.python_loop(setup, "ocelli_of"), setup.amplitude, t)[1])
+    assert dep[damping.OF_LAG_DEG][0] == pytest.approx(m["Mp"], rel=1e-9)
+    lags = sorted(dep)
+    assert all(dep[a][1] <= dep[b][1] for a, b in zip(lags, lags[1:]))

@@ -242,6 +242,7 @@ class OcellarLoopStudy:
     undamped_routh: int
     python: dict = field(default_factory=dict)    # config -> python-control's noise-free linear response
     gyro_delay_match: float = float("nan")        # gyro read delay (s) giving the ocelli loop's peak
+    of_dependence: dict = field(default_factory=dict)   # assumed optic-flow lag (deg) -> (Mp deg, ts s), noise-free
 
 
 DAMPED = tuple(c for c in CONFIGS if c != "undamped")
@@ -272,7 +273,7 @@ def ocellar_loop_study(setup=None, n_trials=N_TRIALS, workers=2, library=None, s
     char = roll.characteristic_polynomial(roll.K1, 0.0, roll.K3)
     return OcellarLoopStudy(setup, t, trials, other, quiet, quiet_python,
                             np.asarray(ct.poles(python_loop(setup, "undamped"))), roll.routh_sign_changes(char), python,
-                            gyro_delay_matching_ocelli(setup))
+                            gyro_delay_matching_ocelli(setup), optic_flow_dependence(setup))
 
 
 #: the second route's hold rate (its agreement with ngspice is the same at 2 and 10 kHz)
@@ -507,3 +508,26 @@ def gyro_delay_matching_ocelli(setup, lo=0.0, hi=0.02, steps=30):
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if peak(mid) < target else (lo, mid)
     return (lo + hi) / 2
+
+
+#: the optic-flow model's assumed lag at OF_LAG_OMEGA, swept for the report
+OF_LAGS_DEG = (50.0, 60.0, 70.0, 80.0)
+
+
+def optic_flow_dependence(setup, lags=OF_LAGS_DEG):
+    """{lag (deg): (Mp deg, ts s)} of the ocelli-optic-flow loop's python model, noise-free, for the assumed
+    optic-flow lag at 100 rad/s: how much the configuration's numbers rest on that assumption."""
+    import dataclasses
+    t = _times()
+    out = {}
+    for lag in lags:
+        of = ct.ss(damping.optic_flow_tf(damping.of_corner(lag)))
+        mix = ct.parallel(damping.FC * setup.sensors["ocelli"], (1 - damping.FC) * of)
+        other = dataclasses.replace(setup, sensors={**setup.sensors, "ocelli_of": mix})
+        sys = python_loop(other, "ocelli_of")
+        if np.max(np.real(ct.poles(sys))) >= 0:
+            out[lag] = (float("nan"), float("nan"))
+            continue
+        m = metrics(t, _pulse_response(sys, setup.amplitude, t)[1])
+        out[lag] = (m["Mp"], m["ts"])
+    return out

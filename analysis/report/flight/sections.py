@@ -272,6 +272,10 @@ numbers and two of the rankings differ</a>.</p>
 loop the ocelli loop's peak. The text's ordering, ocelli below gyro, needs the flights' gyro reading to have reached
 the law at least that much later than the ocelli's estimate; the text gives neither path's latency, and its fig. 3.10
 (the ocelli leading the gyro by 50 deg) points that way (see the characterisation's phase comparison).</p>
+<p>How much the assumptions carry. The noise sizes set the variances alone (the loop is linear in them: the
+variance scales with the square of each noise's size) and leave the mean trajectory's peak and settling time as
+they are. The optic-flow model's lag moves the ocelli-optic-flow loop (python model, noise-free):
+{", ".join(f"{lag:g} deg: Mp {mp:.3g} deg, ts {ts:.3g} s" for lag, (mp, ts) in st.of_dependence.items())}.</p>
 {figure_html(plots.ocellar_loop_trials(st), "table 4.1 in ngspice", "roll after the actuator impulse: the trials' band "
              "and mean per D term")}
 {checks_table(checks)}"""
