@@ -91,6 +91,15 @@ def test_delay_puts_the_boundary_at_the_design_gain(honest):
     assert all(g > 1.05 for g in filtered) and filtered == sorted(filtered, reverse=True)
 
 
+def test_the_section_shows_the_delay_table_when_the_study_has_one(honest, tmp_path):
+    """The gain-delay table belongs to the FAFB study (the roll section, where it once sat, never had it)."""
+    from bioflight.analysis.report.flight.sections import fafb_section
+    with_delays = dataclasses.replace(honest, delays=study.delay_study(honest.model))
+    checks = study.fafb_checks(with_delays)
+    assert "largest stable gamma" in fafb_section(with_delays, checks)
+    assert "largest stable gamma" not in fafb_section(honest, checks)
+
+
 def test_delay_checks_fail_on_a_wrong_boundary(honest):
     boundary = study.delay_study(honest.model)
     wrong = {**boundary, (0.016, False): 0.8, (0.0, False): 2.0}

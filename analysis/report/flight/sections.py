@@ -47,7 +47,6 @@ poles): it goes unstable if its gain falls below {gm:.3g} times the nominal (at 
 margin of {20 * math.log10(1 / gm):.1f} dB. The balanced disk margin is alpha = {alpha:.3g}: any simultaneous gain
 change within +-{dgm:.2g} dB and phase change within +-{dpm:.1f} deg keeps the loop stable.</p>
 {figure_html(plots.roll_poles(st), "roll poles", "open-loop poles of G_A and the closed loop's, by both routes")}
-{_delay_html(st)}
 {checks_table(checks)}"""
 
 
@@ -114,6 +113,7 @@ After a {GUST_S:g} s, 1 m/s lateral gust the lateral position's peak falls by {r
 no position loop the vehicle
 moves with the air whatever the inner loop does. <a href="#why-gust-rejection">Why the flights' gust numbers cannot come
 from this loop, and what they would need</a>.</p>
+{_delay_html(st)}
 {_shape_html(st)}
 {checks_table(checks)}"""
 
