@@ -13,7 +13,7 @@ from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
 
 __all__ = ["FafbStudy", "fafb_study", "fafb_checks", "reductions", "T_END", "GUST_S", "REDUCTION_BAND", "TABLE_4_4",
-           "TABLE_4_5", "DELAYS_S", "FILTER_HZ", "largest_stable_gain", "delay_study", "delay_checks", "PULSE_WIDTHS_S",
+           "TABLE_4_5", "percent_reduction", "DELAYS_S", "FILTER_HZ", "largest_stable_gain", "delay_study", "delay_checks", "PULSE_WIDTHS_S",
            "GUST_WIDTHS_S", "WINDOWS_S", "shape_study", "shape_checks"]
 
 T_END = 10.0
@@ -47,6 +47,11 @@ def _metrics(x, t):
     return float(np.max(np.abs(x))), float(np.sqrt(np.trapezoid(x ** 2, t)))
 
 
+def percent_reduction(nominal, other):
+    """{'Mp', 'e2'}: per cent reductions of ``other``'s (peak, 2-norm) against ``nominal``'s."""
+    return {"Mp": 100 * (1 - other[0] / nominal[0]), "e2": 100 * (1 - other[1] / nominal[1])}
+
+
 def fafb_study(model=None, routes=None):
     """``routes`` replaces (closed_loop, closed_loop_by_feedback) (tests)."""
     model = model or lat.lateral()
@@ -72,8 +77,7 @@ def reductions(st):
     """Per cent reductions of FAFB against the nominal loop: {'impulse': {Mp, e2}, 'gust': {Mp, e2}}."""
     out = {}
     for name, runs in (("impulse", st.impulse), ("gust", st.gust)):
-        nom, fa = _metrics(runs["nominal"], st.t), _metrics(runs["fafb"], st.t)
-        out[name] = {"Mp": 100 * (1 - fa[0] / nom[0]), "e2": 100 * (1 - fa[1] / nom[1])}
+        out[name] = percent_reduction(_metrics(runs["nominal"], st.t), _metrics(runs["fafb"], st.t))
     return out
 
 
@@ -194,8 +198,7 @@ def shape_study(model=None, loops=None, rate=500.0):
                         u[channel] = np.where(t < width, 1.0 / width if kind == "pulse" else 1.0, 0.0)
                         y = ct.forced_response(sys, t, u).outputs[output]
                     met[mode] = _metrics(y, t)
-                out[(kind, width, window)] = {key: 100 * (1 - met["fafb"][i] / met["nominal"][i])
-                                              for i, key in enumerate(("Mp", "e2"))}
+                out[(kind, width, window)] = percent_reduction(met["nominal"], met["fafb"])
     return out
 
 

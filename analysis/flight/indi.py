@@ -33,7 +33,7 @@ import numpy as np
 from scipy import linalg, signal
 
 from bioflight.analysis.flight import fafb as fafb_study
-from bioflight.analysis.flight.fafb import DELAYS_S, FILTER_HZ, GUST_S, T_END
+from bioflight.analysis.flight.fafb import DELAYS_S, FILTER_HZ, GUST_S, T_END, percent_reduction
 from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check
 from bioflight.models.flight import fafb, indi, roll
 from bioflight.models.flight import lateral as lat
@@ -423,7 +423,7 @@ def reductions(st, law, tau, hz):
         if not row["stable"]:
             out[name] = {"Mp": np.nan, "e2": np.nan}
             continue
-        out[name] = {"Mp": 100 * (1 - row[name][0] / nom[name][0]), "e2": 100 * (1 - row[name][1] / nom[name][1])}
+        out[name] = percent_reduction(nom[name], row[name])
     return out
 
 

@@ -36,6 +36,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from bioflight.analysis.flight.spice_loops import peak_error
 from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check, versus_text
 from bioflight.analysis.tools.ngspice import Analysis, run_deck
 from bioflight.models.flight import damping, netlists, roll
@@ -73,7 +74,6 @@ GRID_RATE = 1000.0
 GYRO_NOISE = math.radians(GYRO_NOISE_DENSITY) * math.sqrt(NOISE_RATE / 2)
 TABLE_STRIDE = 10
 TMAX = 5e-4
-SMALL_PEAK_DEG = 3.0
 
 
 @dataclass
@@ -110,11 +110,25 @@ def loop_setup(chain=None, viewpoint=None):
     return setup
 
 
+def plant():
+    """u_tilde -> phi: G = G_A (4.60) / s^2 (4.54)."""
+    return ct.series(ct.ss(roll.actuator()), ct.ss(ct.tf([1.0], [1.0, 0.0, 0.0])))
+
+
+def law(setup, config):
+    """phi -> u (with the sign of negative feedback): K3 (K1 + K2 D(s)), D the configuration's sensor."""
+    return ct.parallel(ct.ss([], [], [], [[roll.K3 * roll.K1]]), roll.K3 * roll.K2 * setup.sensors[config])
+
+
+def scene_irradiance(setup):
+    """Each photodiode's irradiance (uW/cm^2) at phi = 0, from the scene table."""
+    tab = setup.table
+    return np.array([np.interp(0.0, tab.beta, tab.irradiance[:, k]) for k in range(len(setup.chain.channels))])
+
+
 def python_loop(setup, config):
-    """d_i -> phi with the D term's sensor model: G / (1 + G K3 (K1 + K2 D)), G = G_A / s^2."""
-    g = ct.series(ct.ss(roll.actuator()), ct.ss(ct.tf([1.0], [1.0, 0.0, 0.0])))
-    law = ct.parallel(ct.ss([], [], [], [[roll.K3 * roll.K1]]), roll.K3 * roll.K2 * setup.sensors[config])
-    return ct.feedback(g, law)
+    """d_i -> phi with the D term's sensor model: G / (1 + G K3 (K1 + K2 D))."""
+    return ct.feedback(plant(), law(setup, config))
 
 
 def _times(rate=GRID_RATE):
@@ -176,7 +190,7 @@ def deck(setup, config, noise_file, amplitude=None, library=None, flicker_phase=
     for k, ch in enumerate(setup.chain.channels):
         e = tab.irradiance[::TABLE_STRIDE, k]
         if linear_scene:
-            e = np.interp(0.0, tab.beta, tab.irradiance[:, k]) + setup.gains[k] * beta
+            e = scene_irradiance(setup)[k] + setup.gains[k] * beta
         lines += [f"Ascene_{ch} %v(phi) %v(e_{ch}) scene_{ch}",
                   f".model scene_{ch} pwl(x_array=[{' '.join(_num(b) for b in beta)}] "
                   f"y_array=[{' '.join(_num(v) for v in e)}] input_domain=1e-4 fraction=TRUE)",
@@ -216,12 +230,18 @@ def noise_table(seed, channels, quiet=False):
     return t, cols, phase
 
 
+def noise_file(work, seed, channels, quiet=False):
+    """:func:`noise_table` written where the deck's filesource reads it: (path, flicker phase)."""
+    t, cols, phase = noise_table(seed, channels, quiet)
+    path = Path(work) / "noise.txt"
+    np.savetxt(path, np.column_stack([t, cols]), fmt="%.9g")
+    return path, phase
+
+
 def run_trial(setup, config, seed, quiet=False, amplitude=None, library=None, linear_scene=False):
     """phi(t) (rad) on the 1 kHz grid of one trial."""
-    t, cols, phase = noise_table(seed, setup.chain.channels, quiet)
     with tempfile.TemporaryDirectory(prefix="bioflight-oloop-") as work:
-        path = Path(work) / "noise.txt"
-        np.savetxt(path, np.column_stack([t, cols]), fmt="%.9g")
+        path, phase = noise_file(work, seed, setup.chain.channels, quiet)
         text = deck(setup, config, path, amplitude, library, phase, not quiet, linear_scene)
         res = run_deck(text, [Analysis(f"tran 1m {T_END:g} 0 {TMAX:g}", ["v(phi)"])], name=f"oloop_{config}",
                        keep_dir=work)[0]
@@ -302,7 +322,7 @@ def ocellar_loop_checks(st):
                                         "board's exported netlist in ngspice against its equations ((3.3), (3.5), the "
                                         "TSL14S pole) in python-control")):
         out.append(bound_check(f"flight.ocellar_loop.{key}.vs_equations", "(4.56), (4.60), (3.3)",
-                               _peak_error(st.quiet[key], st.quiet_python[key]), AGREE_QUIET, "of the peak", stage=stage,
+                               peak_error(st.quiet[key], st.quiet_python[key]), AGREE_QUIET, "of the peak", stage=stage,
                                note=what))
     strided = st.setup.table.beta[::TABLE_STRIDE]
     beta_max = float(min(-strided[0], strided[-1]))
@@ -313,7 +333,7 @@ def ocellar_loop_checks(st):
     mine = {c: metrics(st.t, st.trials[c]) for c in DAMPED}
     ref = {c: metrics(st.t, st.second[c]) for c in DAMPED}
     for c in DAMPED:
-        err = max(_peak_error(a, b) for a, b in zip(st.trials[c], st.second[c]))
+        err = max(peak_error(a, b) for a, b in zip(st.trials[c], st.second[c]))
         out.append(bound_check(f"flight.ocellar_loop.{c}.trials_two_ways", "table 4.1", err, AGREE_TRIALS, "of the peak",
                                stage=stage,
                                note=f"{len(st.trials[c])} noisy trials, each in ngspice against the second route (the "
@@ -376,19 +396,11 @@ def _slope_at_settling(t, trials, ts):
     return max(abs(mean[k + 1] - mean[k - 1]) / (t[k + 1] - t[k - 1]), 1.0)
 
 
-def _peak_error(a, b):
-    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / np.max(np.abs(b)))
-
-
 def _noise_path(setup, config):
     """python-control systems from each noise to the D term: (per-photodiode relative luminance noise,
     gyro noise). The luminance noise n_i moves irradiance i by E_i(0) n_i."""
-    pred = setup.prediction
-    wp = 2 * math.pi * pred.sensor.fp
-    e0 = [float(np.interp(0.0, setup.table.beta, setup.table.irradiance[:, k])) for k in range(len(pred.channels))]
-    from bioflight.models.ocellar import bandpass as bp
-    per = [ct.series(ct.ss(ct.tf([wp], [1.0, wp])), ct.ss(bp.transfer_function(stage)))
-           * (float(pred.matrix[0, i]) * pred.sensor.re * e0[i] / setup.scale) for i, stage in enumerate(pred.stages)]
+    e0 = scene_irradiance(setup)
+    per = [damping.ocelli_channel(setup.prediction, i) * (float(e0[i]) / setup.scale) for i in range(len(e0))]
     weight = {"undamped": (0.0, 0.0), "gyro": (0.0, 1.0), "ocelli": (1.0, 0.0), "ocelli_of": (damping.FC, 0.0)}[config]
     return per, weight
 
@@ -419,9 +431,6 @@ def _linear_part(setup, config):
     """Everything but the scene, as one python-control system: inputs the four irradiances (uW/cm^2),
     d_i and the gyro noise; output phi. The ocelli enter through each channel's TSL14S pole and band-pass
     stage and the roll row, over the rate scale (about vref, which the model's small-signal form drops)."""
-    pred = setup.prediction
-    wp = 2 * math.pi * pred.sensor.fp
-    from bioflight.models.ocellar import bandpass as bp
     chans = list(setup.chain.channels)
     g = ct.ss(roll.actuator())
     blocks = [ct.ss(g.A, g.B, g.C, g.D, inputs="u_tilde", outputs="pdot", name="G_A"),
@@ -432,8 +441,7 @@ def _linear_part(setup, config):
     of = ct.ss(damping.optic_flow_rate_tf())
     blocks.append(ct.ss(of.A, of.B, of.C, of.D, inputs="p", outputs="d_of", name="of"))
     for i, ch in enumerate(chans):
-        sysc = ct.series(ct.ss(ct.tf([wp], [1.0, wp])), ct.ss(bp.transfer_function(pred.stages[i]))) \
-            * (float(pred.matrix[0, i]) * pred.sensor.re / setup.scale)
+        sysc = damping.ocelli_channel(setup.prediction, i) * (1.0 / setup.scale)
         blocks.append(ct.ss(sysc.A, sysc.B, sysc.C, sysc.D, inputs=f"E_{ch}", outputs=f"oc_{ch}", name=f"oc_{ch}"))
     w_oc, w_of, w_gy = {"undamped": (0, 0, 0), "gyro": (0, 0, 1), "ocelli": (1, 0, 0),
                         "ocelli_of": (damping.FC, 1 - damping.FC, 0)}[config]
@@ -467,7 +475,7 @@ def python_nonlinear_trial(setup, config, seed, quiet=False, amplitude=None, rat
     beta = tab.beta[::TABLE_STRIDE]
     chans = len(setup.chain.channels)
     e_tab = tab.irradiance[::TABLE_STRIDE, :chans]
-    e0 = np.array([np.interp(0.0, tab.beta, tab.irradiance[:, k]) for k in range(chans)])
+    e0 = scene_irradiance(setup)
 
     def inputs(k, y):
         e = e0 + setup.gains[:chans] * y if linear_scene else np.array([np.interp(y, beta, e_tab[:, i])

@@ -35,7 +35,6 @@ __all__ = ["PERIODS_S", "SAMPLE_PERIODS_S", "FLICKER_PERIODS_S", "DAMPERS", "MAI
 PERIODS_S = (0.012, 0.016, 0.020)
 MAINS_HZ = (100.0, 120.0)
 FLICKER_DEPTH = ol.FLICKER_DEPTH
-SENSORS = ("gyro", "ocelli")
 #: ngspice's AC of the analog loop against python-control's S(jw): the linear model leaves out the
 #: op-amps' finite loop gain (the characterisation's fidelity budget, 0.05 % of the D term), which the
 #: loop passes to S amplified by up to its |S| peak (15 in the ocelli loop): below 1e-3
@@ -48,20 +47,15 @@ def alias_hz(f, period):
     return abs(f - round(f / fs) * fs)
 
 
-def _plant():
-    return ct.series(ct.ss(roll.actuator()), ct.ss(ct.tf([1.0], [1.0, 0.0, 0.0])))
-
-
 def _analog_open(setup, sensor):
     """L(s) = K3 (K1 + K2 D(s)) G(s), broken at the plant's input."""
-    law = ct.parallel(ct.ss([], [], [], [[roll.K3 * roll.K1]]), roll.K3 * roll.K2 * setup.sensors[sensor])
-    return ct.series(_plant(), law)
+    return ct.series(ol.plant(), ol.law(setup, sensor))
 
 
 def _augmented(setup, sensor):
     """u -> (phi, D): the plant and the sensor on it, one set of states (discretising the two paths apart
     would copy G_A's unstable modes, and the copy's difference would stay unstable in the loop)."""
-    g = _plant()
+    g = ol.plant()
     g = ct.ss(g.A, g.B, g.C, g.D, inputs="u", outputs="phi", name="plant")
     d = ct.ss(setup.sensors[sensor])
     d = ct.ss(d.A, d.B, d.C, d.D, inputs="phi", outputs="D", name="sensor")
@@ -206,7 +200,7 @@ def _board_leak(setup, f=100.0):
     irradiance with an AC part of FLICKER_DEPTH of it), p_hat about vref over the rate scale."""
     from bioflight.analysis.ocellar.chain import LIGHT_NODES
     chain = setup.chain
-    e0 = [float(np.interp(0.0, setup.table.beta, setup.table.irradiance[:, k])) for k in range(len(chain.channels))]
+    e0 = ol.scene_irradiance(setup)
     lines = chain.supply_lines() + [f"VL{k} {LIGHT_NODES[c]} 0 DC {e:.9g} AC {FLICKER_DEPTH * e:.9g}"
                                     for k, (c, e) in enumerate(zip(chain.channels, e0))]
     vec = f"v({chain.nodes['p_hat']},{chain.nodes['vref']})"
@@ -222,11 +216,8 @@ def _spice_s(setup):
     """|u_tilde / d_i| of the analog ocelli loop by ngspice's AC over 0.01-1000 rad/s (the scene's line at
     its 3 deg describing gain)."""
     import tempfile
-    from pathlib import Path
     with tempfile.TemporaryDirectory(prefix="bioflight-ac-") as work:
-        noise = Path(work) / "noise.txt"
-        t, cols, _ = ol.noise_table(0, setup.chain.channels, quiet=True)
-        np.savetxt(noise, np.column_stack([t, cols]), fmt="%.9g")
+        noise, _ = ol.noise_file(work, 0, setup.chain.channels, quiet=True)
         deck = ol.deck(setup, "ocelli", noise, amplitude=0.0, flicker=False, linear_scene=True)
         deck = deck.replace("Vdi d_i 0 PWL(", "Vdi d_i 0 AC 1 PWL(")
         res = run_deck(deck, [Analysis("ac dec 40 0.00159155 159.155", ["v(u_tilde)"])], name="analog_s",

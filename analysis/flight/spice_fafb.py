@@ -15,10 +15,9 @@ from dataclasses import dataclass
 import control as ct
 import numpy as np
 
-from bioflight.analysis.flight.fafb import GUST_S, TABLE_4_4, TABLE_4_5, T_END
-from bioflight.analysis.flight.spice_loops import AGREE_PEAK, OPTIONS, TMAX, peak_error
+from bioflight.analysis.flight.fafb import GUST_S, TABLE_4_4, TABLE_4_5, T_END, _metrics, percent_reduction
+from bioflight.analysis.flight.spice_loops import AGREE_PEAK, OPTIONS, peak_error, transient_on
 from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_text
-from bioflight.analysis.tools.ngspice import Analysis, run_deck
 from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
 from bioflight.models.flight import netlists
@@ -76,10 +75,7 @@ def _shapes(t):
 def reduction(nominal, other, t):
     """Per cent reductions of peak and 2-norm (4.64) of ``other`` against ``nominal``; nan points dropped."""
     ok = np.isfinite(nominal) & np.isfinite(other)
-    def metrics(x):
-        return np.max(np.abs(x[ok])), np.sqrt(np.trapezoid(x[ok] ** 2, t[ok]))
-    a, b = metrics(nominal), metrics(other)
-    return {"Mp": 100 * (1 - b[0] / a[0]), "e2": 100 * (1 - b[1] / a[1])}
+    return percent_reduction(_metrics(nominal[ok], t[ok]), _metrics(other[ok], t[ok]))
 
 
 def spice_fafb_study(library=None, model=None):
@@ -95,9 +91,7 @@ def spice_fafb_study(library=None, model=None):
         for case, channel, vec, row in (("pulse", 1, "v(phi)", 2), ("gust", 2, "v(y)", 3)):
             deck = DECK.format(d_i=_pwl(pwl["pulse"]) if case == "pulse" else "0",
                                d_v=_pwl(pwl["gust"]) if case == "gust" else "0", inner=inner)
-            res = run_deck("\n".join([lib, deck, OPTIONS]),
-                           [Analysis(f"tran 1m {T_END:g} 0 {TMAX:g} uic", [vec])], name=f"{name}_{case}")[0]
-            sp[(name, case)] = np.interp(t, res["time"], res[vec], left=np.nan, right=np.nan)
+            sp[(name, case)] = transient_on("\n".join([lib, deck, OPTIONS]), [vec], t, f"{name}_{case}")[vec]
             u = np.zeros((sys.ninputs, len(t)))
             u[channel] = sample[case]
             py[(name, case)] = ct.forced_response(sys, t, u).outputs[row]

@@ -21,7 +21,8 @@ from bioflight.models.flight import lateral as lat
 from bioflight.models.flight import netlists
 from bioflight.models.flight import roll
 
-__all__ = ["AGREE_PEAK", "T_END", "TMAX", "SpiceLoopStudy", "spice_loop_study", "spice_loop_checks", "peak_error"]
+__all__ = ["AGREE_PEAK", "T_END", "TMAX", "SpiceLoopStudy", "spice_loop_study", "spice_loop_checks", "peak_error",
+           "transient_on"]
 
 #: the issue's agreement: within 1e-4 of the peak
 AGREE_PEAK = 1e-4
@@ -61,10 +62,11 @@ def peak_error(a, b):
     return float(np.nanmax(np.abs(a - b)) / np.max(np.abs(b)))
 
 
-def _tran(deck, vectors, t, name):
-    """ngspice's waveforms on ``t``; nan before its first point (with ``uic`` it writes none at t = 0) and
-    after its last (a run that stopped short is not held at its last value)."""
-    res = run_deck(deck, [Analysis(f"tran 1m {T_END:g} 0 {TMAX:g} uic", vectors)], name=name)[0]
+def transient_on(deck, vectors, t, name):
+    """ngspice's waveforms (``tran ... uic`` to t's end, largest step TMAX) on ``t``; nan before its first
+    point (with ``uic`` it writes none at t = 0) and after its last (a run that stopped short is not held
+    at its last value)."""
+    res = run_deck(deck, [Analysis(f"tran 1m {t[-1]:g} 0 {TMAX:g} uic", vectors)], name=name)[0]
     return {v: np.interp(t, res["time"], res[v], left=np.nan, right=np.nan) for v in vectors}
 
 
@@ -89,22 +91,22 @@ def spice_loop_study(library=None, model=None):
     rl = roll.loop()
     step = "PWL(0 0 1u 1)"
     # roll: step in phi_r, impulse in d_i (G_A's last canonical state jumps to 1)
-    sp[("roll", "step")] = _tran("\n".join([lib, ROLL_LOOP.format(phi_r=step), OPTIONS]), ["v(phi)"], t,
+    sp[("roll", "step")] = transient_on("\n".join([lib, ROLL_LOOP.format(phi_r=step), OPTIONS]), ["v(phi)"], t,
                                  "roll_step")["v(phi)"]
     py[("roll", "step")] = ct.step_response(rl.T, t).outputs
     n = len(roll.GA_DEN) - 1
-    sp[("roll", "impulse")] = _tran("\n".join([lib, ROLL_LOOP.format(phi_r="0"), f".ic v(x1.xa{n})=1", OPTIONS]),
+    sp[("roll", "impulse")] = transient_on("\n".join([lib, ROLL_LOOP.format(phi_r="0"), f".ic v(x1.xa{n})=1", OPTIONS]),
                                     ["v(phi)"], t, "roll_impulse")["v(phi)"]
     py[("roll", "impulse")] = np.squeeze(ct.impulse_response(rl.S_i, t).outputs)
     # lateral: the same two, all three states
     nominal = fafb.closed_loop(model, "nominal")
     states = ["v(v)", "v(p)", "v(phi)"]
-    out = _tran("\n".join([lib, LATERAL_LOOP.format(phi_r=step), OPTIONS]), states, t, "lateral_step")
+    out = transient_on("\n".join([lib, LATERAL_LOOP.format(phi_r=step), OPTIONS]), states, t, "lateral_step")
     sp[("lateral", "step")] = np.array([out[v] for v in states])
     py[("lateral", "step")] = np.squeeze(ct.step_response(nominal, t, input=0).outputs)[:3]
     jump = " ".join(f"v(x1.{x})={float(model.B[i, 0]):.12g}" for i, x in enumerate(("xv", "xp", "xphi"))
                     if model.B[i, 0] != 0.0)
-    out = _tran("\n".join([lib, LATERAL_LOOP.format(phi_r="0"), f".ic {jump}", OPTIONS]), states, t,
+    out = transient_on("\n".join([lib, LATERAL_LOOP.format(phi_r="0"), f".ic {jump}", OPTIONS]), states, t,
                 "lateral_impulse")
     sp[("lateral", "impulse")] = np.array([out[v] for v in states])
     py[("lateral", "impulse")] = np.squeeze(ct.impulse_response(nominal, t, input=1).outputs)[:3]

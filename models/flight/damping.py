@@ -25,7 +25,7 @@ from bioflight.models.gyro import MPU6000_DLPF3
 from bioflight.models.ocellar import bandpass as bp
 
 __all__ = ["FC", "OF_LAG_DEG", "OF_LAG_OMEGA", "of_corner", "gyro_rate_tf", "gyro_tf", "optic_flow_rate_tf",
-           "optic_flow_tf", "ocelli_tf",
+           "optic_flow_tf", "ocelli_channel", "ocelli_tf",
            "gyro_subckt", "optic_flow_subckt"]
 
 #: (4.1)
@@ -66,17 +66,23 @@ def optic_flow_tf(corner=None):
     return ct.tf([1.0, 0.0], [1.0]) * optic_flow_rate_tf(corner)
 
 
-def ocelli_tf(prediction, gains, scale):
-    """phi -> p_hat / scale for a CircuitPrediction-like ``prediction`` (``matrix``, ``stages``, ``sensor``
-    with ``re`` and ``fp``, ``channels``): sum_i m_i g_i RE / (1 + s / (2 pi fp)) H_bp,i(s) / scale.
-    Built as a state-space sum of the channels (each a TSL14S pole in series with its band-pass): a
-    product of the polynomials would span twenty decades and lose the response."""
+def ocelli_channel(prediction, i):
+    """Channel i of a CircuitPrediction-like ``prediction`` (``matrix``, ``stages``, ``sensor`` with ``re``
+    and ``fp``): irradiance (uW/cm^2) -> its share of p_hat (V), m_i RE / (1 + s / (2 pi fp)) H_bp,i(s), in
+    state space (a product of the polynomials would span twenty decades and lose the response)."""
     wp = 2 * math.pi * prediction.sensor.fp
+    pole = ct.ss(ct.tf([wp], [1.0, wp]))
+    return ct.series(pole, ct.ss(bp.transfer_function(prediction.stages[i]))) * (
+        float(prediction.matrix[0, i]) * prediction.sensor.re)
+
+
+def ocelli_tf(prediction, gains, scale):
+    """phi -> p_hat / scale: the sum over the channels of :func:`ocelli_channel` times the scene's gain g_i
+    (uW/cm^2 per rad), over the rate scale (V per rad/s)."""
     total = None
-    for i, stage in enumerate(prediction.stages):
-        weight = float(prediction.matrix[0, i]) * float(gains[i]) * prediction.sensor.re / scale
-        if weight != 0.0:
-            channel = ct.series(ct.ss(ct.tf([wp], [1.0, wp])), ct.ss(bp.transfer_function(stage))) * weight
+    for i in range(len(prediction.stages)):
+        if float(prediction.matrix[0, i]) * float(gains[i]) != 0.0:
+            channel = ocelli_channel(prediction, i) * (float(gains[i]) / scale)
             total = channel if total is None else ct.parallel(total, channel)
     return total if total is not None else ct.ss([], [], [], [[0.0]])
 
