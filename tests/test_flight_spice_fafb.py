@@ -55,3 +55,14 @@ def test_gust_reductions_off_by_a_tenth_fail(honest):
     spice[("fafb", "pulse")] = 0.9 * honest.spice[("fafb", "pulse")]
     v = verdicts(study.spice_fafb_checks(dataclasses.replace(honest, spice=spice)))
     assert not any(v[f"flight.spice.fafb.table_4_{t}.{m}"] for t in (4, 5) for m in ("Mp", "e2"))
+
+
+def test_a_missing_library_is_one_line_for_every_loop_study(tmp_path, monkeypatch):
+    """FAFB in ngspice and the ocellar loop read the committed library too: a missing one is refused by name."""
+    from bioflight.analysis.flight import ocellar_loop
+    from bioflight.analysis.tools.errors import BioflightError
+    monkeypatch.setattr(netlists, "LIBRARY", tmp_path / "gone.lib")
+    with pytest.raises(BioflightError, match="gone.lib: missing"):
+        study.spice_fafb_study()
+    with pytest.raises(BioflightError, match="gone.lib: missing"):
+        ocellar_loop.deck(None, "gyro", tmp_path / "noise.txt")

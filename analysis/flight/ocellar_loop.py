@@ -36,10 +36,10 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
-from bioflight.analysis.flight.spice_loops import peak_error
+from bioflight.analysis.flight.spice_loops import committed_library, peak_error
 from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check, versus_text
 from bioflight.analysis.tools.ngspice import Analysis, run_deck
-from bioflight.models.flight import damping, netlists, roll
+from bioflight.models.flight import damping, roll
 
 __all__ = ["CONFIGS", "TABLE_4_1", "N_TRIALS", "T_END", "T_IMPULSE", "PULSE_S", "FLICKER_HZ", "FLICKER_DEPTH",
            "LUMINANCE_NOISE", "GYRO_NOISE", "LoopSetup", "loop_setup", "python_loop", "metrics", "OcellarLoopStudy",
@@ -179,8 +179,8 @@ def deck(setup, config, noise_file, amplitude=None, library=None, flicker_phase=
     """The closed loop's netlist for one trial; ``linear_scene`` replaces the scene's table by the line
     E_i(0) + g_i phi, g the describing gain at 3 deg the rate scale uses (the board's own check against its
     equations)."""
+    lib = library if library is not None else committed_library()
     amplitude = setup.amplitude if amplitude is None else amplitude
-    lib = library if library is not None else netlists.LIBRARY.read_text()
     tab = setup.table
     beta = tab.beta[::TABLE_STRIDE]
     if linear_scene:

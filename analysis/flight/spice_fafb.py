@@ -16,11 +16,10 @@ import control as ct
 import numpy as np
 
 from bioflight.analysis.flight.fafb import GUST_S, TABLE_4_4, TABLE_4_5, T_END, _metrics, percent_reduction
-from bioflight.analysis.flight.spice_loops import AGREE_PEAK, OPTIONS, peak_error, transient_on
+from bioflight.analysis.flight.spice_loops import AGREE_PEAK, OPTIONS, committed_library, peak_error, transient_on
 from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_text
 from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
-from bioflight.models.flight import netlists
 
 __all__ = ["PULSE_S", "EDGE_S", "LOOPS", "SpiceFafbStudy", "spice_fafb_study", "spice_fafb_checks", "reduction"]
 
@@ -81,7 +80,7 @@ def reduction(nominal, other, t):
 def spice_fafb_study(library=None, model=None):
     """``library`` replaces the committed netlist text (tests)."""
     model = model or lat.lateral()
-    lib = library if library is not None else netlists.LIBRARY.read_text()
+    lib = library if library is not None else committed_library()
     dt = 5e-4
     t = np.linspace(0.0, T_END, int(round(T_END / dt)) + 1)
     pwl, sample = _shapes(t)

@@ -22,7 +22,7 @@ from bioflight.models.flight import netlists
 from bioflight.models.flight import roll
 
 __all__ = ["AGREE_PEAK", "T_END", "TMAX", "SpiceLoopStudy", "spice_loop_study", "spice_loop_checks", "peak_error",
-           "transient_on"]
+           "transient_on", "committed_library"]
 
 #: the issue's agreement: within 1e-4 of the peak
 AGREE_PEAK = 1e-4
@@ -62,6 +62,14 @@ def peak_error(a, b):
     return float(np.nanmax(np.abs(a - b)) / np.max(np.abs(b)))
 
 
+def committed_library():
+    """The text of spice/flight/flight.lib, which every flight deck includes; one line if it is missing."""
+    if not netlists.LIBRARY.is_file():
+        raise BioflightError(f"{netlists.LIBRARY}: missing; expected the flight models' netlist library "
+                             "(`bioflight flight netlists` writes it)")
+    return netlists.LIBRARY.read_text()
+
+
 def transient_on(deck, vectors, t, name):
     """ngspice's waveforms (``tran ... uic`` to t's end, largest step TMAX) on ``t``; nan before its first
     point (with ``uic`` it writes none at t = 0) and after its last (a run that stopped short is not held
@@ -79,12 +87,7 @@ def spice_loop_study(library=None, model=None):
     """The committed spice/flight/flight.lib simulated; ``library`` replaces its text (tests), ``model``
     the lateral model."""
     model = model or lat.lateral()
-    if library is None:
-        if not netlists.LIBRARY.is_file():
-            raise BioflightError(f"{netlists.LIBRARY}: missing; expected the flight models' netlist library "
-                                 "(`bioflight flight netlists` writes it)")
-        library = netlists.LIBRARY.read_text()
-    lib = library
+    lib = committed_library() if library is None else library
     current = lib == netlists.library()
     t = np.linspace(0.0, T_END, int(round(T_END * 1000)) + 1)
     sp, py = {}, {}
