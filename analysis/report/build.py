@@ -1,33 +1,30 @@
 """The whole verification as one report: the chain, device and board checks, the
-analyses beyond the dissertation, the Monte Carlo identification of ch. 2.1.2 and the
-sensor-in-the-loop characterisation of ch. 3.2. Compute, then plot, then write.
+analyses beyond the dissertation, the Monte Carlo identification of ch. 2.1.2, the
+sensor-in-the-loop characterisation of ch. 3.2, the accelerometer array and flight control.
+Compute, then plot, then write.
 
 Before any work the output folders (the report's, the boards') are checked for writing
-and for files a user put there, and a previous report in it is marked out of date; the new one replaces it only when complete
-(``report.document``). What does not depend on the circuit -- the identification, the
-scene renders of the characterisation, the 3D board renders -- is cached on a digest of
-what it does depend on (``tools.cache``), so a run after a schematic edit repeats only
-the simulations of the circuit.
+and for files a user put there, and a previous report in it is marked out of date; the new
+one replaces it only when complete (``report.document``). The long studies run beside the
+ocellar steps on the other cores (``report.pipeline``, ``report.jobs``), each read from the
+cache when nothing it depends on changed -- its code, its arguments, the netlist it simulates,
+the tool versions -- so a run after a schematic edit repeats only what simulates that board.
 """
 
 import datetime as _dt
 import os
 import sys
 from concurrent.futures import ThreadPoolExecutor
-from importlib import metadata
 from pathlib import Path
 
 from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
-from bioflight.analysis.accel.verification import accel_study
 from bioflight.analysis.devices.isl28208 import params as opamp_params
-from bioflight.analysis.flight.all import flight_studies
 from bioflight.analysis.kicad import outputs as kicad_outputs
 from bioflight.analysis.ocellar.board import PROJECT
-from bioflight.analysis.ocellar.characterisation.study import characterise
 from bioflight.analysis.ocellar.identification.checks import identification_checks
-from bioflight.analysis.ocellar.identification.study import run_study
 from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
+from bioflight.analysis.report import jobs as study_jobs
 from bioflight.analysis.report.accel import sections as accel_sections
 from bioflight.analysis.report.accel.board import board_section as accel_board_section
 from bioflight.analysis.report.document import Document, check_writable, mark_stale
@@ -39,27 +36,13 @@ from bioflight.analysis.report.ocellar import robustness as robustness_sections
 from bioflight.analysis.report.ocellar.board import board_section, values_table
 from bioflight.analysis.report.ocellar.characterisation import section_html as characterisation_html
 from bioflight.analysis.report.ocellar.identification import identification_section
-from bioflight.analysis.tools import cache
-from bioflight.analysis.tools.paths import ROOT
+from bioflight.analysis.report.pipeline import Scheduler
 from bioflight.analysis.tools.versions import tool_versions
 
-__all__ = ["build_report", "identification_study"]
+__all__ = ["build_report"]
 
-#: Source files the identification study depends on (its cache key includes their text).
-IDENTIFICATION_SOURCES = [ROOT / "models" / "scene.py", ROOT / "models" / "ocellar" / "identification",
-                          ROOT / "models" / "ocellar" / "ocellus.py",
-                          ROOT / "analysis" / "ocellar" / "identification" / "study.py"]
-
-
-def identification_study(n_workers, progress=False):
-    """``run_study``, from the cache when nothing it depends on changed.
-
-    The study depends on its settings (fixed in ``study.py``), the scene and identification
-    code and the numpy and scipy versions, not on the circuit. Returns (study, from_cache)."""
-    key = cache.digest("identification", *IDENTIFICATION_SOURCES, metadata.version("numpy"),
-                       metadata.version("scipy"))
-    return cache.cached("identification", key, lambda: run_study(n_workers, progress))
-
+#: steps of the run that only start or collect the studies (their time is the studies')
+_INTERNAL_STEPS = ("start the studies that simulate the ocellar circuit", "the long studies, side by side")
 
 def _say(args, text):
     if not args.quiet:
@@ -91,48 +74,50 @@ def build_report(args):
 
 
 def _build(args, out):
+    """Run the ocellar steps here and the long studies beside them (``pipeline``), each from the
+    cache when nothing it depends on changed; then the sensitivity sweeps and the document."""
     what_if = args.values is not None
-    extra, found = [], {}
-    if not args.no_identification:
-        def identification(v, ctx):
-            study, hit = identification_study(max(1, min(2, os.cpu_count() or 1)), ctx["progress"])
-            if hit and ctx["progress"]:
-                print("    identification: from the cache (nothing it depends on changed)", file=sys.stderr)
-            checks = identification_checks(study)
-            v.checks += checks
-            found["identification"] = (study, checks)
-        extra.append(("Monte Carlo identification (ch. 2.1.2)", identification))
-    if not args.no_characterisation:
-        def characterisation(v, ctx):
-            result = characterise(chain=ctx.get("board_chain") or ctx.get("stage_chain"), progress=ctx["progress"])
-            v.checks += result.checks
-            found["characterisation"] = result
-        extra.append(("sensor in the loop: characterisation of ch. 3.2", characterisation))
-    if not getattr(args, "no_accel", False):
-        def accelerometers(v, ctx):
-            say = (lambda text: print(text, file=sys.stderr, flush=True)) if ctx["progress"] else None
-            result = accel_study(say)
-            v.checks += result.checks
-            found["accel"] = result
-        extra.append(("accelerometer array: model, figs. 2.9-2.11, calibration, subsets (ch. 2.2, 3.3, 3.4)",
-                      accelerometers))
-    def flight(v, ctx):
-        say = (lambda text: print(text, file=sys.stderr, flush=True)) if ctx["progress"] else None
-        found["flight_timings"] = {}
-        found["flight"] = flight_studies(chain=ctx.get("board_chain"), say=say, timings=found["flight_timings"])
-        for _, checks in found["flight"].values():
-            v.checks += checks
-    if not getattr(args, "no_flight", False):
-        extra.append(("flight control: the 6-DOF model, the loops of ch. 4.2, the loops in ngspice (ch. 4)", flight))
-    with ThreadPoolExecutor(max_workers=1) as pool:
+    found, progress, title = {}, not args.quiet, {}
+    with Scheduler(progress=progress) as jobs, ThreadPoolExecutor(max_workers=1) as pool:
+        def submit(name, study):
+            title[name] = jobs.submit(study).study.title
+
+        # what needs no ocellar circuit starts at once; what simulates it, once the board is exported
+        if not args.no_identification:
+            submit("identification", study_jobs.identification(progress, max(1, min(2, os.cpu_count() or 1))))
+        if not getattr(args, "no_accel", False):
+            submit("accel", study_jobs.accelerometers(progress, ACCEL_PROJECT.directory))
+
+        def dispatch(v, ctx):
+            if not args.no_characterisation:
+                submit("characterisation", study_jobs.characterisation(
+                    ctx.get("board_chain") or ctx.get("stage_chain"), progress))
+            if not getattr(args, "no_flight", False):
+                submit("flight", study_jobs.flight(ctx.get("board_chain"), progress))
+
+        def gather(v, ctx):           # in a fixed order, whichever study finished first
+            if "identification" in title:
+                study = jobs.result(title["identification"])
+                found["identification"] = (study, identification_checks(study))
+                v.checks += found["identification"][1]
+            for name in ("characterisation", "accel"):
+                if name in title:
+                    found[name] = jobs.result(title[name])
+                    v.checks += found[name].checks
+            if "flight" in title:
+                found["flight"], found["flight_timings"] = jobs.result(title["flight"])
+                for _, checks in found["flight"].values():
+                    v.checks += checks
         board_files = None if what_if else pool.submit(kicad_outputs.outputs, PROJECT, render=not args.no_render,
                                                        checks=False)
         accel_files = None if getattr(args, "no_accel", False) else pool.submit(
             kicad_outputs.outputs, ACCEL_PROJECT, render=not args.no_render, checks=False)
-        v = run(args.values, progress=not args.quiet, extra_steps=extra, mc_runs=args.mc_runs)
+        v = run(args.values, progress=progress, mc_runs=args.mc_runs,
+                extra_steps=list(zip(_INTERNAL_STEPS, (dispatch, gather))))
         files = board_files.result() if board_files else {}
         if accel_files:
             found["accel_files"] = accel_files.result()
+    found["studies"] = jobs.summary()
     sens = []
     if not args.no_sensitivity:
         _say(args, "[+] sensitivity to the assumed op-amp figures ...")
@@ -223,13 +208,20 @@ def _sections(doc, v, files, sens, found):
         doc.add("Beyond the dissertation: the all-analog loop against the sampled one, and mains flicker",
                 flight_sections.sampled_section(*fl["sampled"]), "flight-sampled")
     doc.part("")
-    doc.timings = dict(v.timings)      # the steps, then the accel and flight studies inside theirs
+    # the steps run here, then each long study with what it took when computed (a study from the
+    # cache took no time in this run; its row says so), then the accel and flight studies inside theirs
+    studies = found.get("studies", {})
+    doc.timings = {k: t for k, t in v.timings.items() if k not in _INTERNAL_STEPS}
+    doc.timings.update({k: t for k, (t, _) in studies.items()})
+    doc.cached = {k: hit for k, (_, hit) in studies.items()}
     doc.timings.update({f"accel: {k}": t for k, t in found["accel"].timings.items()} if "accel" in found else {})
     doc.timings.update({f"flight: {k}": t for k, t in found.get("flight_timings", {}).items()})
-    timing = "".join(f"<tr><td class=l>{k}</td><td>{t:.2f} s</td></tr>" for k, t in v.timings.items())
+
+    def row(k, t, indent=""):
+        where = " (from the cache)" if doc.cached.get(k) else ""
+        return f"<tr><td class=l>{indent}{k}</td><td>{t:.2f} s{where}</td></tr>"
+    timing = "".join(row(k, t) for k, t in doc.timings.items() if not k.startswith(("accel: ", "flight: ")))
     if "accel" in found:
-        timing += "".join(f"<tr><td class=l>&nbsp;&nbsp;{k}</td><td>{t:.2f} s</td></tr>"
-                          for k, t in found["accel"].timings.items())
-    timing += "".join(f"<tr><td class=l>&nbsp;&nbsp;{k}</td><td>{t:.2f} s</td></tr>"
-                      for k, t in found.get("flight_timings", {}).items())
+        timing += "".join(row(k, t, "&nbsp;&nbsp;") for k, t in found["accel"].timings.items())
+    timing += "".join(row(k, t, "&nbsp;&nbsp;") for k, t in found.get("flight_timings", {}).items())
     doc.add("Timing", f"<table>{timing}</table>", "timing")

@@ -8,15 +8,17 @@ hand. Entries live in ``build/cache/<kind>/<key>.<ext>``; ``make clean`` removes
 and ``BIOFLIGHT_NO_CACHE=1`` turns reading off (entries are still written).
 """
 
+import ast
 import hashlib
 import os
 import pickle
 import tempfile
 from pathlib import Path
 
-from bioflight.analysis.tools.paths import BUILD_DIR
+from bioflight.analysis.tools.paths import BUILD_DIR, ROOT
 
-__all__ = ["digest", "cache_path", "load", "store", "cached", "cached_file", "store_file", "CACHE_DIR"]
+__all__ = ["digest", "cache_path", "load", "store", "cached", "cached_file", "store_file", "source_closure",
+           "CACHE_DIR"]
 
 CACHE_DIR = BUILD_DIR / "cache"
 
@@ -97,3 +99,60 @@ def store_file(kind, key, source, ext):
     except OSError:
         return None
     return path
+
+
+def _module_file(name):
+    """The source file of the bioflight module ``name`` (dotted), or None when it is not one."""
+    parts = name.split(".")
+    if parts[0] != "bioflight":
+        return None
+    base = ROOT.joinpath(*parts[1:])
+    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _imports(path, name):
+    """Dotted names of the bioflight modules ``path`` (module ``name``) imports, at any depth of
+    its code (imports inside functions count), plus the packages on their way."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            found.add(module)
+            found.update(f"{module}.{alias.name}" for alias in node.names)   # names that are submodules
+    out = set()
+    for dotted in found:
+        parts = dotted.split(".")
+        out.update(".".join(parts[:k]) for k in range(1, len(parts) + 1))
+    return {m for m in out if _module_file(m) is not None}
+
+
+def source_closure(*modules):
+    """The source files of ``modules`` (dotted bioflight names) and of every bioflight module they
+    import, directly or not, sorted: what a result computed by them can depend on in code.
+
+    Read from the files' import statements (not from ``sys.modules``), so it is the same in every
+    process and does not depend on what happened to be imported before."""
+    todo, seen = list(modules), {}
+    while todo:
+        name = todo.pop()
+        path = _module_file(name)
+        if path is None:
+            raise ValueError(f"source_closure: {name!r} is not a module of the bioflight package")
+        if name in seen:
+            continue
+        seen[name] = path
+        parents = {name.rsplit(".", k)[0] for k in range(1, name.count("."))}     # imported on the way
+        todo.extend((_imports(path, name) | {p for p in parents if _module_file(p)}) - seen.keys())
+    return sorted(set(seen.values()))

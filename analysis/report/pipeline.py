@@ -1,0 +1,179 @@
+"""The report's long studies as independent jobs: run side by side on the machine's cores, each
+read from the cache when nothing it depends on has changed.
+
+A :class:`Study` names a module-level function, its arguments, the bioflight modules whose code
+computes it and any other inputs (a netlist's text, a board's files). Its cache key is the digest
+of the arguments, those inputs, the source of every bioflight module the study imports (found by
+``tools.cache.source_closure``, so a helper it calls is never forgotten) and the versions of the
+numerical packages and of ngspice and KiCad. Change a resistor on the ocellar board and the
+accelerometer and identification keys stay the same, so those studies are not rerun; change a line
+of their code and they are.
+
+Studies run in worker processes of a ``concurrent.futures.ProcessPoolExecutor`` (spawned, so a
+worker starts from a clean interpreter whatever threads the caller has), one per core, in the
+order they are submitted. Each study is deterministic on its own and the results are gathered by
+name, so the report is the same whichever finishes first, and with one worker (where the studies
+run in this process, one after the other).
+"""
+
+import importlib
+import os
+import signal
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from importlib import metadata
+from multiprocessing import get_context
+
+from bioflight.analysis.tools import cache
+from bioflight.analysis.tools.errors import BioflightError
+from bioflight.analysis.tools.paths import SPICE_DIR
+from bioflight.analysis.tools.versions import tool_versions
+
+__all__ = ["Study", "Scheduler", "workers", "versions", "study_key"]
+
+def workers():
+    """How many studies run at once: ``BIOFLIGHT_WORKERS`` when set, else the cores (at most 2,
+    what the studies were balanced for)."""
+    text = os.environ.get("BIOFLIGHT_WORKERS", "")
+    if text:
+        try:
+            n = int(text)
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise BioflightError(f"BIOFLIGHT_WORKERS={text!r}: expected a whole number of at least 1")
+        return n
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+@dataclass(frozen=True)
+class Study:
+    """One job: ``function(*args, **dict(options))`` where ``function`` is ``module.name``
+    (importable, so a worker can run it). ``args`` and ``inputs`` (text, numbers, Paths of files or
+    folders it reads) are in the cache key; ``options`` are not, so they must not change the
+    result (progress lines, a worker count); ``cache`` False runs it every time. ``code`` names
+    the modules whose source is the study's code version when ``module`` is only a wrapper."""
+    title: str
+    module: str
+    name: str
+    args: tuple = ()
+    inputs: tuple = ()
+    options: tuple = ()
+    cache: bool = True
+    code: tuple = ()
+
+    @property
+    def code_modules(self):
+        """The modules whose code (with all they import) the result depends on."""
+        return self.code or (self.module,)
+
+
+def versions():
+    """What the report prints as its tool versions, and slycot's (python-control's solvers)."""
+    try:
+        slycot = metadata.version("slycot")
+    except metadata.PackageNotFoundError:
+        slycot = None
+    return sorted(tool_versions().items()) + [("slycot", slycot)]
+
+
+def study_key(study, tools):
+    """The digest a study's cache entry is stored under (see the module's docstring); ``tools``
+    is :func:`versions`."""
+    return cache.digest("study", study.module, study.name, study.args, *study.inputs,
+                        *cache.source_closure(*study.code_modules), SPICE_DIR, tools)
+
+
+def _ignore_interrupts():
+    # Ctrl-C reaches the whole process group; the parent alone handles it (and stops the workers)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _call(module, name, args, options):
+    """Run one study (in a worker or here); returns (result, seconds)."""
+    start = time.perf_counter()
+    result = getattr(importlib.import_module(module), name)(*args, **dict(options))
+    return result, time.perf_counter() - start
+
+
+@dataclass
+class _Entry:
+    study: Study
+    key: str
+    future: object = None
+    result: object = None
+    seconds: float = 0.0
+    from_cache: bool = False
+    done: bool = False
+
+
+@dataclass
+class Scheduler:
+    """Submit studies, then ask for their results by title. Use as a context manager: leaving it
+    on an exception (Ctrl-C included) cancels what has not started and stops the workers."""
+    n_workers: int = field(default_factory=workers)
+    progress: bool = False
+    _entries: dict = field(default_factory=dict)
+    _pool: object = None
+    _tools: list = None
+
+    def __enter__(self):
+        if self.n_workers > 1:
+            self._pool = ProcessPoolExecutor(max_workers=self.n_workers, mp_context=get_context("spawn"),
+                                             initializer=_ignore_interrupts)
+        return self
+
+    def __exit__(self, kind, exc, tb):
+        if self._pool is None:
+            return False
+        if kind is None:
+            self._pool.shutdown(wait=True)
+        else:
+            processes = list(getattr(self._pool, "_processes", {}).values())
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            for p in processes:            # a running study would otherwise finish before we exit
+                p.terminate()
+        return False
+
+    def _say(self, text):
+        if self.progress:
+            print(f"    {text}", file=sys.stderr, flush=True)
+
+    def submit(self, study):
+        """Start ``study`` (or find it in the cache)."""
+        if study.title in self._entries:
+            raise ValueError(f"Scheduler: a study named {study.title!r} was already submitted")
+        if self._tools is None:
+            self._tools = versions()
+        key = study_key(study, self._tools) if study.cache else ""
+        entry = _Entry(study, key)
+        self._entries[study.title] = entry
+        hit = cache.load("study", key) if study.cache else None
+        if hit is not None:
+            (entry.result, entry.seconds), entry.from_cache, entry.done = hit, True, True
+            self._say(f"{study.title}: from the cache (nothing it depends on changed)")
+        elif self._pool is not None:
+            entry.future = self._pool.submit(_call, study.module, study.name, study.args, study.options)
+        return entry
+
+    def result(self, title):
+        """The study's result (waits for it; a failure in the study is raised here)."""
+        entry = self._entries[title]
+        if entry.done:
+            return entry.result
+        if entry.future is not None:
+            entry.result, entry.seconds = entry.future.result()
+        else:
+            entry.result, entry.seconds = _call(entry.study.module, entry.study.name, entry.study.args,
+                                                 entry.study.options)
+        entry.done = True
+        if entry.study.cache:
+            cache.store("study", entry.key, (entry.result, entry.seconds))
+        return entry.result
+
+    def summary(self):
+        """{title: (seconds it took when computed, came from the cache)} in submission order; the
+        results must have been asked for."""
+        return {t: (e.seconds, e.from_cache) for t, e in self._entries.items()}

@@ -1,0 +1,113 @@
+"""The report's study runner: the same results on one worker or two and in submission order,
+a cache entry read back only when nothing in the key changed (arguments, inputs, the code the
+study imports), a failing study's own error, and a study's code found from its imports."""
+
+import os
+
+import pytest
+
+from bioflight.analysis.report import jobs, pipeline
+from bioflight.analysis.report.pipeline import Scheduler, Study
+from bioflight.analysis.tools import cache
+from bioflight.analysis.tools.errors import BioflightError
+from bioflight.analysis.tools.paths import ROOT
+
+CODE = ("bioflight.analysis.tools.paths",)
+
+
+@pytest.fixture
+def private_cache(tmp_path, monkeypatch):
+    monkeypatch.setattr(cache, "CACHE_DIR", tmp_path / "cache")
+    monkeypatch.delenv("BIOFLIGHT_NO_CACHE", raising=False)
+    return tmp_path / "cache"
+
+
+def _power(x, n=2, **kw):
+    return Study(f"power {x}", "pipeline_jobs", "power", args=(x,), options=(("n", n),), code=CODE, **kw)
+
+
+@pytest.mark.parametrize("n_workers", [1, 2])
+def test_results_follow_the_titles_not_the_finishing_order(private_cache, n_workers):
+    with Scheduler(n_workers) as s:
+        for x in (7, 3, 5):
+            s.submit(_power(x, cache=False))
+        got = {x: s.result(f"power {x}") for x in (5, 3, 7)}
+    assert got == {7: 49, 3: 9, 5: 25}
+    assert list(s.summary()) == ["power 7", "power 3", "power 5"]
+    assert not any(hit for _, hit in s.summary().values())
+
+
+def test_two_workers_run_studies_in_other_processes(private_cache):
+    with Scheduler(2) as s:
+        s.submit(Study("where", "pipeline_jobs", "where", args=(1,), code=CODE, cache=False))
+        assert s.result("where")[1] != os.getpid()
+    with Scheduler(1) as s:
+        s.submit(Study("where", "pipeline_jobs", "where", args=(1,), code=CODE, cache=False))
+        assert s.result("where")[1] == os.getpid()
+
+
+def test_a_study_is_read_from_the_cache_only_when_its_key_is_unchanged(private_cache, tmp_path):
+    data = tmp_path / "input.txt"
+    data.write_text("one")
+    with Scheduler(1) as s:
+        s.submit(_power(4, inputs=(data,)))
+        assert s.result("power 4") == 16
+    assert s.summary()["power 4"][1] is False
+    with Scheduler(1) as s:               # same everything: from the cache
+        s.submit(_power(4, inputs=(data,)))
+        assert s.result("power 4") == 16
+    assert s.summary()["power 4"][1] is True
+    data.write_text("two")                # an input changed: computed again
+    with Scheduler(1) as s:
+        s.submit(_power(4, inputs=(data,)))
+        s.result("power 4")
+    assert s.summary()["power 4"][1] is False
+    with Scheduler(1) as s:               # an option is not in the key (it must not change the result)
+        s.submit(_power(4, n=2, inputs=(data,)))
+        s.result("power 4")
+    assert s.summary()["power 4"][1] is True
+
+
+def test_the_key_follows_the_code_the_study_imports():
+    tools = pipeline.versions()
+    a = Study("a", "pipeline_jobs", "power", code=("bioflight.analysis.tools.paths",))
+    b = Study("a", "pipeline_jobs", "power", code=("bioflight.analysis.tools.cache",))
+    assert pipeline.study_key(a, tools) == pipeline.study_key(a, tools)
+    assert pipeline.study_key(a, tools) != pipeline.study_key(b, tools)
+    assert pipeline.study_key(a, tools) != pipeline.study_key(a, tools + [("ngspice", "another")])
+
+
+def test_source_closure_follows_imports_at_any_depth():
+    accel = {p.relative_to(ROOT).as_posix() for p in cache.source_closure("bioflight.analysis.accel.verification")}
+    assert "analysis/accel/board_mc.py" in accel           # imported by board_study, not by verification
+    assert "analysis/devices/adxl335.py" in accel
+    assert "analysis/tools/paths.py" in accel
+    # it shares the ocellar board's helpers (tolerance draws, board checks) but none of its studies
+    assert not any(p.startswith(("analysis/ocellar/characterisation/", "analysis/flight/")) for p in accel)
+    with pytest.raises(ValueError, match="not a module"):
+        cache.source_closure("bioflight.no_such_module")
+
+
+def test_a_study_on_the_ocellar_board_keys_on_its_netlist(board_chain):
+    tools = pipeline.versions()
+    key = pipeline.study_key(jobs.characterisation(board_chain, False), tools)
+    assert pipeline.study_key(jobs.characterisation(board_chain, True), tools) == key      # progress is no input
+    edited = type(board_chain)(**{**board_chain.__dict__, "text": board_chain.text.replace(" 20k", " 22k", 1)})
+    assert edited.text != board_chain.text
+    assert pipeline.study_key(jobs.characterisation(edited, False), tools) != key
+
+
+@pytest.mark.parametrize("n_workers", [1, 2])
+def test_a_failing_study_raises_its_own_error(private_cache, n_workers):
+    with pytest.raises(BioflightError, match="bad: a study that fails"), Scheduler(n_workers) as s:
+        s.submit(Study("bad", "pipeline_jobs", "broken", args=("bad",), code=CODE))
+        s.result("bad")
+    assert not list(private_cache.rglob("*.pickle"))
+
+
+def test_a_bad_worker_count_is_one_line(monkeypatch):
+    monkeypatch.setenv("BIOFLIGHT_WORKERS", "none")
+    with pytest.raises(BioflightError, match="BIOFLIGHT_WORKERS='none'"):
+        pipeline.workers()
+    monkeypatch.setenv("BIOFLIGHT_WORKERS", "1")
+    assert pipeline.workers() == 1
