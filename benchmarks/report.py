@@ -115,32 +115,48 @@ def timings(copy, name, logs):
     if "timings" not in record:
         raise Failed(f"{name}: checks.json carries no timings (the copy's report predates them)")
     shutil.copy2(copy / "build" / "report" / "checks.json", logs / f"{name}.checks.json")
-    return record["timings"]
+    return record["timings"], record.get("cached", {})
+
+
+_INNER = ("study: ", "accel: ", "flight: ")
+
+
+def _label(name):
+    """Studies run beside the steps (indented once), the accel and flight parts inside theirs (twice)."""
+    if name.startswith("study: "):
+        return "  " + name[len("study: "):]
+    return ("    " + name) if name.startswith(_INNER) else name
 
 
 def table(cold, warm):
-    """The printed table: each step (studies inside a step indented), cold and warm seconds."""
+    """The printed table: each step of the run, then the long studies that ran beside them (what
+    each took; a study the warm run read from the cache shows no warm time), cold and warm seconds."""
     names = list(dict.fromkeys(list(cold["steps"]) + list(warm["steps"])))
-    width = max(len(n) for n in names + ["rest: start-up, sensitivity sweeps, figures, page"]) + 2
+    rest_label = "rest: start-up, sensitivity sweeps, figures, page"
+    width = max(len(_label(n)) for n in names + [rest_label]) + 2
     lines = [f"{'step or study':{width}s}{'cold s':>9s}{'warm s':>9s}{'warm/cold':>11s}"]
 
     def row(label, a, b):
         ratio = f"{b / a:11.2f}" if a and b is not None else f"{'':11s}"
         fa = f"{a:9.1f}" if a is not None else f"{'-':>9s}"
-        fb = f"{b:9.1f}" if b is not None else f"{'-':>9s}"
+        fb = f"{b:9.1f}" if b is not None else f"{'cache':>9s}"
         return f"{label:{width}s}{fa}{fb}{ratio}"
+
+    def warm_time(n):
+        cached = warm.get("cached", {}).get(n[len("study: "):]) if n.startswith("study: ") else False
+        return None if cached else warm["steps"].get(n)
     for n in names:
-        label = ("  " + n) if n.startswith(("accel: ", "flight: ")) else n
-        lines.append(row(label, cold["steps"].get(n), warm["steps"].get(n)))
-    rest = [run["total_s"] - sum(t for k, t in run["steps"].items() if not k.startswith(("accel: ", "flight: ")))
+        lines.append(row(_label(n), cold["steps"].get(n), warm_time(n)))
+    rest = [run["total_s"] - sum(t for k, t in run["steps"].items() if not k.startswith(_INNER))
             for run in (cold, warm)]
-    lines.append(row("rest: start-up, sensitivity sweeps, figures, page", *rest))
+    lines.append(row(rest_label, *rest))
     lines.append(row("total (wall time of the run)", cold["total_s"], warm["total_s"]))
     return lines
 
 
 def where_the_time_goes(cold, count=5):
-    """The ``count`` slowest top-level steps of the cold run and their share of its wall time."""
+    """The ``count`` slowest steps and studies of the cold run and their time against its wall time
+    (studies run beside the steps, so the shares add up to more than 100 %)."""
     top = {k: t for k, t in cold["steps"].items() if not k.startswith(("accel: ", "flight: "))}
     return [(k, t, t / cold["total_s"]) for k, t in sorted(top.items(), key=lambda kv: -kv[1])[:count]]
 
@@ -195,12 +211,12 @@ def _measure(folder, args, cores):
     report = ["report", "--out", str(copy / "build" / "report"), "--quiet", *(FAST_FLAGS if args.fast else [])]
     print(f"{cores} cores; copy in {folder}; cold run ...", file=sys.stderr, flush=True)
     cold = {"total_s": run(report, copy, env, logs, "cold")}
-    cold["steps"] = timings(copy, "cold", logs)
+    cold["steps"], cold["cached"] = timings(copy, "cold", logs)
     old, new = edit_resistor(copy)
     print(f"{SHEET} Role {ROLE}: {old} -> {new}; board-sync, warm run ...", file=sys.stderr, flush=True)
     sync_s = run(["board-sync"], copy, env, logs, "board-sync")
     warm = {"total_s": run(report, copy, env, logs, "warm"), "board_sync_s": sync_s}
-    warm["steps"] = timings(copy, "warm", logs)
+    warm["steps"], warm["cached"] = timings(copy, "warm", logs)
     return {"cores": cores, "fast": args.fast, "edit": {"sheet": str(SHEET), "role": ROLE, "from": old, "to": new},
             "cold": cold, "warm": warm, "table": table(cold, warm), "slowest": where_the_time_goes(cold)}
 

@@ -41,8 +41,8 @@ from bioflight.analysis.tools.versions import tool_versions
 
 __all__ = ["build_report"]
 
-#: steps of the run that only start or collect the studies (their time is the studies')
-_INTERNAL_STEPS = ("start the studies that simulate the ocellar circuit", "the long studies, side by side")
+#: the steps that start the studies on the ocellar circuit and wait for all of them
+_STUDY_STEPS = ("start the studies that simulate the ocellar circuit", "waiting for the long studies")
 
 def _say(args, text):
     if not args.quiet:
@@ -113,7 +113,7 @@ def _build(args, out):
         accel_files = None if getattr(args, "no_accel", False) else pool.submit(
             kicad_outputs.outputs, ACCEL_PROJECT, render=not args.no_render, checks=False)
         v = run(args.values, progress=progress, mc_runs=args.mc_runs,
-                extra_steps=list(zip(_INTERNAL_STEPS, (dispatch, gather))))
+                extra_steps=list(zip(_STUDY_STEPS, (dispatch, gather))))
         files = board_files.result() if board_files else {}
         if accel_files:
             found["accel_files"] = accel_files.result()
@@ -208,20 +208,22 @@ def _sections(doc, v, files, sens, found):
         doc.add("Beyond the dissertation: the all-analog loop against the sampled one, and mains flicker",
                 flight_sections.sampled_section(*fl["sampled"]), "flight-sampled")
     doc.part("")
-    # the steps run here, then each long study with what it took when computed (a study from the
-    # cache took no time in this run; its row says so), then the accel and flight studies inside theirs
+    # the steps run here (the last waits for the studies), then each long study ("study: ", run
+    # beside the steps; what it took when computed, and whether it came from the cache), then the
+    # accel and flight studies inside theirs
     studies = found.get("studies", {})
-    doc.timings = {k: t for k, t in v.timings.items() if k not in _INTERNAL_STEPS}
-    doc.timings.update({k: t for k, (t, _) in studies.items()})
+    doc.timings = dict(v.timings)
+    doc.timings.update({f"study: {k}": t for k, (t, _) in studies.items()})
     doc.cached = {k: hit for k, (_, hit) in studies.items()}
     doc.timings.update({f"accel: {k}": t for k, t in found["accel"].timings.items()} if "accel" in found else {})
     doc.timings.update({f"flight: {k}": t for k, t in found.get("flight_timings", {}).items()})
 
-    def row(k, t, indent=""):
-        where = " (from the cache)" if doc.cached.get(k) else ""
-        return f"<tr><td class=l>{indent}{k}</td><td>{t:.2f} s{where}</td></tr>"
-    timing = "".join(row(k, t) for k, t in doc.timings.items() if not k.startswith(("accel: ", "flight: ")))
+    def row(k, t, indent="", note=""):
+        return f"<tr><td class=l>{indent}{k}</td><td>{t:.2f} s{note}</td></tr>"
+    timing = "".join(row(k, t) for k, t in v.timings.items())
+    timing += "".join(row(k, t, "&nbsp;&nbsp;", " (from the cache: what it took when computed)" if hit else "")
+                      for k, (t, hit) in studies.items())
     if "accel" in found:
-        timing += "".join(row(k, t, "&nbsp;&nbsp;") for k, t in found["accel"].timings.items())
-    timing += "".join(row(k, t, "&nbsp;&nbsp;") for k, t in found.get("flight_timings", {}).items())
+        timing += "".join(row(k, t, "&nbsp;" * 4) for k, t in found["accel"].timings.items())
+    timing += "".join(row(k, t, "&nbsp;" * 4) for k, t in found.get("flight_timings", {}).items())
     doc.add("Timing", f"<table>{timing}</table>", "timing")
