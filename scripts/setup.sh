@@ -1,19 +1,21 @@
 #!/usr/bin/env bash
 # Set up everything the project needs on a Debian 12 or 13 machine, idempotently:
 #   ngspice 46 (+ the shared library PySpice loads), KiCad 9 (kicad-cli, symbols,
-#   footprints), python3-venv, then a virtual environment in .venv with the package.
+#   footprints), Chromium (the browser test of the report's site, tests/test_site.py),
+#   python3-venv, then a virtual environment in .venv with the package.
 # On another system it lists what is missing and stops.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 venv="$here/.venv"
 stamp="$venv/.setup-done"
 apt_pkgs=(ngspice libngspice0 libngspice0-dev kicad kicad-symbols kicad-footprints
-          python3-venv python3-pip)
+          chromium python3-venv python3-pip)
 
 say() { printf 'setup: %s\n' "$*" >&2; }
 
 tools_ok() {
     command -v ngspice >/dev/null 2>&1 && command -v kicad-cli >/dev/null 2>&1 &&
+    command -v chromium >/dev/null 2>&1 &&
     [ -d /usr/share/kicad/symbols ] && [ -d /usr/share/kicad/footprints ] &&
     ldconfig -p 2>/dev/null | grep -q 'libngspice\.so\b' &&
     ngspice_major=$(ngspice -v 2>/dev/null | sed -n 's/.*ngspice-\([0-9]\+\).*/\1/p' | head -n1) &&
@@ -67,10 +69,11 @@ if ! tools_ok || ! python3 -c 'import venv, ensurepip' >/dev/null 2>&1; then
         say "this is not Debian 12/13; install these yourself, then rerun:"
         command -v ngspice >/dev/null 2>&1 || say "  missing: ngspice >= 42 (and its shared library libngspice.so)"
         command -v kicad-cli >/dev/null 2>&1 || say "  missing: KiCad 9 (kicad-cli, stock symbols and footprints)"
+        command -v chromium >/dev/null 2>&1 || say "  missing: chromium (headless; the report's browser test)"
         python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || say "  missing: Python 3.11+ with venv and ensurepip"
         exit 1
     fi
-    tools_ok || { say "ngspice >= 42 or KiCad 9 still missing after the install"; exit 1; }
+    tools_ok || { say "ngspice >= 42, KiCad 9 or chromium still missing after the install"; exit 1; }
 fi
 
 # The venv uses Debian's interpreter so that KiCad's pcbnew module (built for it) is

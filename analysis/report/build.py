@@ -37,6 +37,7 @@ from bioflight.analysis.report.ocellar.board import board_section, values_table
 from bioflight.analysis.report.ocellar.characterisation import section_html as characterisation_html
 from bioflight.analysis.report.ocellar.identification import identification_section
 from bioflight.analysis.report.pipeline import Scheduler
+from bioflight.analysis.report.readiness import board_readiness
 from bioflight.analysis.tools.versions import tool_versions
 
 __all__ = ["build_report"]
@@ -146,7 +147,7 @@ def _intro(v):
 
 def _sections(doc, v, files, sens, found):
     op = opamp_params()
-    doc.part("Part I. The ocellar rate sensor (ch. 2.1, 3.1, 3.2)")
+    doc.page("ocellar", "The ocellar rate sensor (ch. 2.1, 3.1, 3.2)", "Ocellar sensor")
     doc.add("Device models", chain_sections.devices_section(v), "devices")
     doc.add("Band-pass stage (3.3), (3.4), in every place it is simulated", chain_sections.bandpass_section(v),
             "bandpass")
@@ -171,7 +172,7 @@ def _sections(doc, v, files, sens, found):
                 characterisation_html(found["characterisation"]), "characterisation")
     if "accel" in found:
         acc = found["accel"]
-        doc.part("Part II. The distributed accelerometer array (ch. 2.2, 3.3, 3.4)")
+        doc.page("accelerometers", "The distributed accelerometer array (ch. 2.2, 3.3, 3.4)", "Accelerometers")
         doc.add("The array model, its estimator and the Cramer-Rao bound (2.26)-(2.51)",
                 accel_sections.model_section(acc), "accel-model")
         doc.add("Estimate error against axes, SNR and position error (figs. 2.9-2.11)",
@@ -180,13 +181,14 @@ def _sections(doc, v, files, sens, found):
                 "accel-calibration")
         doc.add("Random subsets of the calibrated axes (3.17), (3.18), fig. 3.20", accel_sections.subset_section(acc),
                 "accel-subsets")
+        doc.page("daughterboard", "The analog estimator daughterboard (ch. 1.3, hardware/accel_pcb)", "Daughterboard")
         board = acc.network["board"]
         summary = kicad_outputs.board_summary(ACCEL_PROJECT, erc=board.kicad["erc"], drc=board.kicad["drc"])
         doc.add("The analog estimator daughterboard (ch. 1.3), simulated from its own schematic",
                 accel_board_section(board, summary, found.get("accel_files", {})), "accel-board")
     if "flight" in found:
         fl = found["flight"]
-        doc.part("Part III. Flight control (ch. 4)")
+        doc.page("flight", "Flight control (ch. 4)", "Flight control")
         doc.add("The 6-DOF quadrotor (4.10)-(4.15) and appendix A: T_o, S_o G_Md, S_o G_Mn two ways",
                 flight_sections.sixdof_section(*fl["sixdof"]), "flight-sixdof")
         doc.add("The 1-DOF roll loop (4.54)-(4.60): S_i, T, poles and margins", flight_sections.roll_section(
@@ -207,23 +209,26 @@ def _sections(doc, v, files, sens, found):
                 flight_sections.ocellar_loop_section(*fl["ocellar_loop"]), "flight-ocellar-loop")
         doc.add("Beyond the dissertation: the all-analog loop against the sampled one, and mains flicker",
                 flight_sections.sampled_section(*fl["sampled"]), "flight-sampled")
-    doc.part("")
     # the steps run here (the last waits for the studies), then each long study ("study: ", run
     # beside the steps; what it took when computed, and whether it came from the cache), then the
-    # accel and flight studies inside theirs
+    # accel and flight studies inside theirs; the index page's timing table shows them
     studies = found.get("studies", {})
     doc.timings = dict(v.timings)
     doc.timings.update({f"study: {k}": t for k, (t, _) in studies.items()})
     doc.cached = {k: hit for k, (_, hit) in studies.items()}
     doc.timings.update({f"accel: {k}": t for k, t in found["accel"].timings.items()} if "accel" in found else {})
     doc.timings.update({f"flight: {k}": t for k, t in found.get("flight_timings", {}).items()})
+    doc.boards = _readiness(doc, v, sens, found)
 
-    def row(k, t, indent="", note=""):
-        return f"<tr><td class=l>{indent}{k}</td><td>{t:.2f} s{note}</td></tr>"
-    timing = "".join(row(k, t) for k, t in v.timings.items())
-    timing += "".join(row(k, t, "&nbsp;&nbsp;", " (from the cache: what it took when computed)" if hit else "")
-                      for k, (t, hit) in studies.items())
+
+def _readiness(doc, v, sens, found):
+    """The hardware-readiness boxes of the index page, one per board this run simulated."""
+    boards = []
+    if "board" in v.data:
+        swept = {name: "#sensitivity" for name, *_ in sens}
+        boards.append(board_readiness("Ocellar board", "ocellar", PROJECT.directory, doc.checks, "board",
+                                      ("board.", "board_"), "board", swept))
     if "accel" in found:
-        timing += "".join(row(k, t, "&nbsp;" * 4) for k, t in found["accel"].timings.items())
-    timing += "".join(row(k, t, "&nbsp;" * 4) for k, t in found.get("flight_timings", {}).items())
-    doc.add("Timing", f"<table>{timing}</table>", "timing")
+        boards.append(board_readiness("Accelerometer daughterboard", "daughterboard", ACCEL_PROJECT.directory,
+                                      doc.checks, "accel_board", ("accel_board.",), "accel-board"))
+    return boards

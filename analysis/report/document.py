@@ -1,15 +1,16 @@
-"""The report as a document: sections in order, a summary that gives both verdicts (how
-many checks pass; how many results differ from the dissertation, each with its
-explanation), and an all-or-nothing write.
+"""The report as a document: sections in order, each on a page (the index, or a subsystem's
+page), a summary that gives both verdicts (how many checks pass; how many results differ
+from the dissertation, each with its explanation), and an all-or-nothing write.
 
-Writing: ``checks.json`` and ``index.html`` go into a fresh folder beside the target
-and are moved into place only when both are complete, so a failed or interrupted run
-never leaves a half-written report; a target that holds anything an earlier report did
-not write is refused before any work (``tools.outdir``), since the swap would delete
-it. :func:`mark_stale` is called before any work: if a previous report (a folder with
-the report's marker) is there, its ``checks.json`` becomes ``checks.stale.json`` and its
-page gets a banner saying it no longer describes the sources; a run that fails says why in
-that banner. Nothing that reads checks.json can take an old verdict for a current one.
+Writing: ``checks.json`` and the site (``index.html``, a page per subsystem, ``img/``,
+``site.css``; ``report.site``) go into a fresh folder beside the target and are moved into
+place only when complete, so a failed or interrupted run never leaves a half-written
+report; a target that holds anything an earlier report did not write is refused before
+any work (``tools.outdir``), since the swap would delete it. :func:`mark_stale` is called
+before any work: if a previous report (a folder with the report's marker) is there, its
+``checks.json`` becomes ``checks.stale.json`` and every one of its pages gets a banner
+saying it no longer describes the sources; a run that fails says why in that banner.
+Nothing that reads checks.json can take an old verdict for a current one.
 """
 
 import datetime as _dt
@@ -18,7 +19,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from bioflight.analysis.report.html import CSS, SCRIPT, esc, inconsistency_notes
+from bioflight.analysis.report import site
+from bioflight.analysis.report.html import esc, inconsistency_notes
 from bioflight.analysis.tools import outdir
 from bioflight.analysis.tools.checks import INCONSISTENCIES, records_json, role_counts
 from bioflight.analysis.tools.paths import ROOT
@@ -32,24 +34,48 @@ _STALE_ID = 'id="stale-banner"'
 
 
 @dataclass
+class Section:
+    """One section: its anchor, title, HTML body, the part heading it sits under and its page ('' = index)."""
+    anchor: str
+    title: str
+    body: str
+    part: str = ""
+    page: str = ""
+
+
+@dataclass
 class Document:
-    """An HTML report being assembled: ``add`` sections in order, then ``write``."""
+    """A report being assembled: ``page`` (a subsystem's page), ``part`` (a heading within
+    the page), ``add`` sections in order, then ``write``. Sections added before any
+    ``page`` call sit on the index page."""
     title: str
     checks: list
     versions: dict
     intro: str = ""
     sections: list = field(default_factory=list)
     current_part: str = ""
+    current_page: str = ""
+    pages: list = field(default_factory=list)     #: [(slug, title, short title)] in order
     timings: dict = field(default_factory=dict)   #: seconds per step; checks.json carries them
+    cached: dict = field(default_factory=dict)    #: {study title: True when it came from the cache}
+    boards: list = field(default_factory=list)    #: ``report.readiness.Readiness`` boxes for the index
+
+    def page(self, slug, title, short=None):
+        """Start a subsystem's page (``<slug>.html``): the sections added after it go there."""
+        if not re.fullmatch(r"[a-z0-9][a-z0-9-]*", slug) or slug == "index":
+            raise ValueError(f"a page name is lower-case letters, digits and dashes, not {slug!r}")
+        if slug not in [p[0] for p in self.pages]:
+            self.pages.append((slug, title, short or title))
+        self.current_page, self.current_part = slug, ""
 
     def part(self, title):
-        """Start a part (a subsystem): the sections added after it are listed under it."""
+        """Start a part of the current page: the sections added after it are listed under its heading."""
         self.current_part = title
 
     def add(self, title, body, anchor=None):
-        """Append a section; it is numbered in the order added. Returns its anchor."""
+        """Append a section to the current page; it is numbered in the order added. Returns its anchor."""
         anchor = anchor or f"s{len(self.sections) + 1}"
-        self.sections.append((anchor, title, body, self.current_part))
+        self.sections.append(Section(anchor, title, body, self.current_part, self.current_page))
         return anchor
 
     # ------------------------------------------------------------------ summary
@@ -105,34 +131,6 @@ class Document:
         return "\n".join(rows) + "</table>" + f"<details open><summary>The explanations ({esc(INCONSISTENCIES)})</summary>" \
             + paragraphs + "</details>"
 
-    # ------------------------------------------------------------------ page
-    def html(self, stamp):
-        toc, body, part = [], [], None
-        for k, (a, t, b, p) in enumerate(self.sections, 1):
-            if p != part and p:
-                slug = re.sub(r"[^a-z0-9]+", "-", p.lower().split("(")[0]).strip("-")
-                toc.append(f'<li class=part><a href="#{slug}"><b>{esc(p)}</b></a></li>')
-                body.append(f'<h1 class=part id="{slug}">{esc(p)}</h1>\n')
-            part = p
-            toc.append(f'<li><a href="#{a}">{esc(t)}</a></li>')
-            body.append(f'<h2 id="{a}">{k}. {esc(t)}</h2>\n{b}\n')
-        toc, body = "".join(toc), "".join(body)
-        versions = "".join(f"<tr><td class=l>{esc(k)}</td><td class=l>{esc(v)}</td></tr>"
-                           for k, v in self.versions.items())
-        return f"""<!doctype html><html><head><meta charset="utf-8"><title>{esc(self.title)}</title>
-<style>{CSS}</style></head><body>
-<h1>{esc(self.title)}</h1>
-<p class=note>Generated {stamp}.</p>
-{self.summary_html()}
-{self.intro}
-<h2 id="differs">Results that differ from the dissertation</h2>
-{self.differs_html()}
-<nav class=toc><h2>Contents</h2><ol>{toc}</ol></nav>
-<details><summary>Tool versions</summary><table>{versions}</table></details>
-{body}
-{SCRIPT}
-</body></html>"""
-
     def record(self, stamp):
         failed = [c for c in self.checks if not c.passed]
         n = role_counts(self.checks)
@@ -147,7 +145,8 @@ class Document:
                 "timings": self.timings, "checks": [c.as_record() for c in self.checks]}
 
     def write(self, out_dir):
-        """Write checks.json and index.html into ``out_dir`` all at once; returns their paths.
+        """Write checks.json and the site into ``out_dir`` all at once; returns the paths of
+        index.html and checks.json.
 
         The folder is replaced whole (``tools.outdir``): only when it is absent, empty or
         an earlier report's."""
@@ -155,8 +154,8 @@ class Document:
 
         def fill(fresh):
             (fresh / "checks.json").write_text(records_json(self.record(stamp)))
-            (fresh / "index.html").write_text(self.html(stamp))
-            return fresh / "index.html", fresh / "checks.json"
+            pages = site.write_site(self, fresh, stamp)
+            return pages[0], fresh / "checks.json"
         return outdir.replace_folder(Path(out_dir), REPORT_WRITER, fill)
 
 
@@ -167,19 +166,23 @@ def check_writable(out_dir):
 
 
 def mark_stale(out_dir, reason):
-    """Mark a previous report in ``out_dir`` as not describing the current sources; a
-    folder without the report's marker is left alone (it is not a report)."""
+    """Mark a previous report in ``out_dir`` as not describing the current sources: its
+    verdicts become checks.stale.json and every page gets the banner. A folder without the
+    report's marker is left alone (it is not a report)."""
     out = Path(out_dir)
     if not outdir.carries_marker(out, REPORT_WRITER):
         return
-    page, record = out / "index.html", out / "checks.json"
+    record = out / "checks.json"
     if record.exists():
         os.replace(record, out / STALE_JSON)
-    if not page.exists():
-        return
-    text = page.read_text(encoding="utf-8", errors="replace")
     banner = (f'<div class="banner bad" {_STALE_ID}><b>Out of date.</b> {esc(reason)} This page is an earlier '
               f"run's and does not describe the current sources; its verdicts were moved to {STALE_JSON}.</div>")
+    for page in sorted(out.glob("*.html")):
+        _put_banner(page, banner)
+
+
+def _put_banner(page, banner):
+    text = page.read_text(encoding="utf-8", errors="replace")
     if _STALE_ID in text:
         start = text.index('<div class="banner bad" ' + _STALE_ID)
         end = text.index("</div>", start) + len("</div>")

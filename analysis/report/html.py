@@ -1,12 +1,15 @@
-"""Building blocks of the HTML report: embedded images that open full size on a click,
-tables of checks (one row per check, or one column per channel), matrices with
-near-zero entries shown as 0, and the inconsistency paragraphs of docs/.
+"""Building blocks of the HTML report: figures that open full size on a click, tables of
+checks (one row per check, or one column per channel), matrices with near-zero entries
+shown as 0, and the inconsistency paragraphs of docs/.
 
-Everything is embedded (figures as PNG, KiCad's pictures as their own SVG or PNG), so
-index.html stands alone: it can be mailed, archived as a CI artifact or opened from disk.
+A figure is a picture file beside the pages (``img/``), not embedded: the section HTML
+carries a placeholder (``report.assets``) that the site writer (``report.site``) turns
+into the file's relative path when it numbers the figures. A caption says what the reader
+should see; a figure can name the checks that hold its claim (``checks=``), which the
+caption then links with their verdicts, and say it compares a simulated frequency
+response with an expectation (``bode=True``), which lists it on the index page.
 """
 
-import base64
 import html
 import io
 import math
@@ -14,28 +17,18 @@ import re
 from pathlib import Path
 
 import numpy as np
+from markupsafe import Markup, escape
 
-__all__ = ["CSS", "SCRIPT", "board_facts_table", "output_images_html", "esc", "fmt", "figure_html", "image_html", "checks_table", "channel_table",
-           "matrix_table", "rows_table", "verdict", "agreement_cell", "markdown_paragraphs", "inconsistency_notes"]
+from bioflight.analysis.report import assets
 
-CSS = """body{font-family:system-ui,sans-serif;max-width:1180px;margin:auto;padding:1em;color:#222;line-height:1.4}
-table{border-collapse:collapse;margin:.6em 0;font-size:13px}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right;
-vertical-align:top}th{background:#f3f3f3}td.l,th.l{text-align:left}.pass{color:#126b1e;font-weight:600}
-.fail{color:#b00020;font-weight:700}.differs{color:#8a4b00;font-weight:600}.agrees{color:#126b1e}
-.banner{padding:.6em 1em;border-radius:6px;margin:1em 0}.ok{background:#e5f5e8}.bad{background:#fde7ea}
-.warn{background:#fff4e0}figure{margin:1em 0}figure img{max-width:100%;height:auto;border:1px solid #eee;cursor:zoom-in}
-figure.wide img{width:100%}
-img.inline{max-width:100%;cursor:zoom-in}code{background:#f5f5f5;padding:0 3px}.note{color:#555;font-size:13px}
-td.note{min-width:22em;font-size:12px}td.l:first-child{word-break:break-word}
-nav.toc ol{columns:2;font-size:14px}#lightbox{display:none;position:fixed;inset:0;background:rgba(0,0,0,.85);
-overflow:auto;z-index:10;cursor:zoom-out}#lightbox img{display:block;margin:2em auto;max-width:none;background:#fff}
-details{margin:.5em 0}summary{cursor:pointer}h1.part{border-top:3px solid #444;padding-top:.5em;margin-top:2em}
-li.part{list-style:none;margin-top:.4em}"""
+__all__ = ["board_facts_table", "output_images_html", "esc", "fmt", "figure_html", "image_html", "checks_table",
+           "channel_table", "matrix_table", "rows_table", "verdict", "agreement_cell", "markdown_paragraphs",
+           "inconsistency_notes", "check_id", "Markup"]
 
-# a click on a figure shows it at its natural size on top of the page; another click closes it
-SCRIPT = """<div id="lightbox" onclick="this.style.display='none'"><img alt="full size"></div>
-<script>document.addEventListener('click',function(e){var t=e.target;if(t.tagName==='IMG'&&t.dataset.zoom){
-var b=document.getElementById('lightbox');b.firstChild.src=t.src;b.style.display='block';}});</script>"""
+#: Dots per inch of a figure's PNG: sharp at the page's width, some tens of kB a figure.
+DPI = 110
+#: Checks a caption names one by one; more are counted.
+CAPTION_CHECKS = 6
 
 
 def esc(text):
@@ -58,31 +51,59 @@ def fmt(x, digits=5, zero=None):
     return esc(x)
 
 
-def figure_html(fig, alt, caption=""):
-    """A matplotlib figure as an embedded PNG at its own size (at most the page width)."""
+def check_id(name):
+    """The anchor of a check's row in a checks table (check names are letters, digits, dots, underscores)."""
+    return "c-" + re.sub(r"[^A-Za-z0-9_.-]", "-", str(name))
+
+
+def _checks_note(checks):
+    """The end of a caption: the checks that hold the figure's claim, linked, with their verdict."""
+    if not checks:
+        return ""
+    failed = [c for c in checks if not c.passed]
+    links = ", ".join(f'<a href="#{check_id(c.name)}">{esc(c.name)}</a>' for c in checks[:CAPTION_CHECKS])
+    more = f" and {len(checks) - CAPTION_CHECKS} more" if len(checks) > CAPTION_CHECKS else ""
+    state = ('<span class="pass">all pass</span>' if not failed else
+             f'<span class="fail">{len(failed)} FAIL</span>: ' + ", ".join(esc(c.name) for c in failed))
+    word = "check" if len(checks) == 1 else "checks"
+    return f' <span class="fig-checks">Held by {len(checks)} {word} ({state}): {links}{more}.</span>'
+
+
+def _figure_tag(src, alt, caption, checks=(), bode=False, wide=False, size=None):
+    """``<figure>`` with the picture's placeholder ``src``; the site writer numbers it and fills the path.
+
+    ``caption`` is escaped unless it is ``Markup`` (a caption that carries its own entities)."""
+    checks = list(checks or ())
+    body = str(escape(caption)) if caption else ""
+    cap = f"<figcaption class=note>{body}{_checks_note(checks)}</figcaption>" if body or checks else ""
+    attrs = (' class="wide"' if wide else "") + (' data-bode="1"' if bode else "")
+    dims = f' width="{size[0]}" height="{size[1]}"' if size else ""
+    return f'<figure{attrs}><img alt="{esc(alt)}" data-zoom="1" src="{src}"{dims}>{cap}</figure>'
+
+
+def figure_html(fig, alt, caption="", *, checks=(), bode=False):
+    """A matplotlib figure as a PNG file of the site, shown at its own size (at most the page width).
+
+    ``caption``: what the reader should see in it; ``checks``: the checks whose verdicts
+    hold that claim (linked from the caption); ``bode``: the figure compares a simulated
+    frequency response with an expectation (listed on the index page)."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=130, metadata={"Software": None})
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    width, height = (round(x * DPI) for x in fig.get_size_inches())
     try:
         import matplotlib.pyplot as plt
         if plt.fignum_exists(getattr(fig, "number", -1)):
             plt.close(fig)
     except ImportError:
         pass
-    return _figure_tag(base64.b64encode(buf.getvalue()).decode(), "image/png", alt, caption)
+    return _figure_tag(assets.register(buf.getvalue(), "png"), alt, caption, checks, bode, size=(width, height))
 
 
-def _figure_tag(data, mime, alt, caption, wide=False):
-    cap = f"<figcaption class=note>{esc(caption)}</figcaption>" if caption else ""
-    cls = ' class="wide"' if wide else ""
-    return f'<figure{cls}><img alt="{esc(alt)}" data-zoom="1" src="data:{mime};base64,{data}">{cap}</figure>'
-
-
-
-def image_html(path, alt, caption=""):
-    """A picture file (SVG or PNG, e.g. what kicad-cli drew) embedded full width."""
+def image_html(path, alt, caption="", *, checks=()):
+    """A picture file (SVG or PNG, e.g. what kicad-cli drew) shown full width, copied into the site."""
     path = Path(path)
-    mime = {".svg": "image/svg+xml", ".png": "image/png"}[path.suffix.lower()]
-    return _figure_tag(base64.b64encode(path.read_bytes()).decode(), mime, alt, caption, wide=True)
+    ext = {".svg": "svg", ".png": "png"}[path.suffix.lower()]
+    return _figure_tag(assets.register(path.read_bytes(), ext), alt, caption, checks, wide=True)
 
 
 def verdict(passed):
@@ -116,7 +137,7 @@ def _tolerance_cell(c):
 def checks_table(checks):
     """One row per check: what it tests, the dissertation's value and whether the result agrees
     with it, the independent expectation, the measured value, tolerance and verdict."""
-    rows = ["<table><tr><th class=l>check</th><th class=l>tests</th><th>dissertation</th><th>agreement</th>"
+    rows = ["<div class=scroll><table class=checks><tr><th class=l>check</th><th class=l>tests</th><th>dissertation</th><th>agreement</th>"
             "<th>expected (independent)</th><th>measured</th><th>difference</th><th>tolerance</th><th>unit</th>"
             "<th>verdict</th><th class=l>note</th></tr>"]
     for c in checks:
@@ -125,11 +146,11 @@ def checks_table(checks):
         diff = "—" if c.kind in ("bound", "floor") else fmt(c.difference, zero=tiny) + (
             f" ({100 * c.difference / c.expected:+.3g} %)" if c.kind == "relative" and c.expected and not shown_zero
             else "")
-        rows.append(f"<tr><td class=l>{esc(c.name)}</td><td class=l>{esc(c.ref)}</td><td>{fmt(c.dissertation)}</td>"
+        rows.append(f"<tr id=\"{check_id(c.name)}\"><td class=\"l name\">{esc(c.name)}</td><td class=l>{esc(c.ref)}</td><td>{fmt(c.dissertation)}</td>"
                     f"<td>{agreement_cell(c)}</td><td>{_expected_cell(c)}</td><td>{fmt(c.measured)}</td>"
                     f"<td>{diff}</td><td>{_tolerance_cell(c)}</td><td>{esc(c.unit)}</td><td>{verdict(c.passed)}</td>"
                     f"<td class='l note'>{esc(c.note)}</td></tr>")
-    return "\n".join(rows) + "</table>"
+    return "\n".join(rows) + "</table></div>"
 
 
 def channel_table(columns, checks):
@@ -142,7 +163,7 @@ def channel_table(columns, checks):
     by = {(prefix, c.name[len(prefix):]): c for _, prefix in columns for c in checks if c.name.startswith(prefix)}
     quantities = list(dict.fromkeys(q for (_, q) in by))
     head = "".join(f"<th>{esc(label)}</th>" for label, _ in columns)
-    rows = [f"<table><tr><th class=l>quantity</th><th class=l>tests</th><th>unit</th><th>dissertation</th>{head}</tr>"]
+    rows = [f"<div class=scroll><table class=checks><tr><th class=l>quantity</th><th class=l>tests</th><th>unit</th><th>dissertation</th>{head}</tr>"]
     for q in quantities:
         cells, first = [], None
         for _, prefix in columns:
@@ -154,12 +175,12 @@ def channel_table(columns, checks):
             shown = (f"{fmt(c.measured)} {_expected_cell(c)}" if c.kind in ("bound", "floor")
                      else f"{fmt(c.measured)} / {fmt(c.expected)}")
             extra = f" · {agreement_cell(c)}" if c.dissertation is not None else ""
-            cells.append(f"<td>{shown} {verdict(c.passed)}{extra}</td>")
-        rows.append(f"<tr><td class=l>{esc(q)}</td><td class=l>{esc(first.ref)}</td><td>{esc(first.unit)}</td>"
+            cells.append(f'<td id="{check_id(c.name)}">{shown} {verdict(c.passed)}{extra}</td>')
+        rows.append(f"<tr><td class=\"l name\">{esc(q)}</td><td class=l>{esc(first.ref)}</td><td>{esc(first.unit)}</td>"
                     f"<td>{fmt(first.dissertation)}</td>{''.join(cells)}</tr>")
     note = ("<p class=note>Each cell: measured / expected (for a bound: measured and its limit) and the verdict; "
             "where the dissertation gives the quantity, whether the result agrees with it.</p>")
-    return "\n".join(rows) + "</table>" + note
+    return "\n".join(rows) + "</table></div>" + note
 
 
 def matrix_table(m, rows, cols, digits=4, bold=None):

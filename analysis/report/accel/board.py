@@ -121,7 +121,9 @@ checked sample by sample against numpy's prediction of it with the schematic's w
 {TRUTH_TOL:.0e} of full scale (one resistor one E96 step off exceeds that); the design requirement of 1 % of full
 scale is stated as a record.</p>
 {figure_html(plots.network_figure(res.transient, OUTPUTS), "daughterboard in ngspice",
-             "Fz, tau_x and tau_z of the board's exported netlist against numpy's E M y and the truth")}
+             "Fz, tau_x and tau_z of the board's exported netlist in ngspice should lie on numpy's E M y of the same "
+             "readings; their gap to the truth is mostly the sensors' 50 Hz poles, which numpy predicts too.",
+             checks=_pick(res.checks, "accel_board.network") + _pick(res.checks, "accel_board.truth"))}
 {checks_table(_pick(res.checks, "accel_board.network") + _pick(res.checks, "accel_board.truth"))}
 <h3>Delay: the analog estimator beside the digital one</h3>
 <p>Phase lag of tau_x at 100 rad/s: <b>{lag:.1f} deg</b> on the board (almost all of it the sensors' 50 Hz poles),

@@ -154,14 +154,19 @@ def study_section(res):
 nested so that the n-axis array is the first n of 36; {g.n_geometries} geometries x {g.samples} samples per cell; one
 noise level for the whole array, sigma = rms(y) / SNR; sigma_e (2.54) as printed. Shown for pdot, the state of
 fig. 2.9 (rad/s^2); the records cover all twelve states.</p>
-{figure_html(plots.fig_2_9(*res.fig_2_9), "fig. 2.9", "true and estimated roll angular acceleration in the "
-             "four conditions of fig. 2.9 (one random geometry)")}
-{figure_html(plots.noise_contours(g), "fig. 2.10", "sigma_e of pdot over n and SNR (solid) and the bound (dotted); "
-             "right: their ratio at three SNRs, which the bound predicts to be 1 (every cell draws its own noise)")}
+{figure_html(plots.fig_2_9(*res.fig_2_9), "fig. 2.9", "True and estimated roll angular acceleration in the four "
+             "conditions of fig. 2.9 (one random geometry): the estimate should hug the truth with many axes and a "
+             "high SNR and scatter more as axes are removed or the SNR falls, as in the text's panels.")}
+{figure_html(plots.noise_contours(g), "fig. 2.10", "sigma_e of pdot over n and SNR (solid) should lie on the "
+             "Cramer-Rao bound (dotted); right: their ratio at three SNRs, which should stay at 1 within the Monte "
+             "Carlo's spread (every cell draws its own noise).",
+             checks=_pick(res.checks, "accel.fig2_10."))}
 <p>sigma_e / CRB over the whole grid (pdot): {ratio.min():.4f} to {ratio.max():.4f}.</p>
 {figure_html(plots.position_error_lines(p, res.position_first_order, res.position_exact), "fig. 2.11",
-             "sigma_e of pdot against eps_r at SNR 50 for five array sizes (mean over the geometries; at n = 14 a "
-             "few nearly singular arrays dominate it)")}
+             "sigma_e of pdot against the position error eps_r at SNR 50 for five array sizes (mean over the "
+             "geometries): each line should rise linearly from the noise floor, on the first-order prediction, and "
+             "lie lower for more axes; at n = 14 a few nearly singular arrays dominate the mean.",
+             checks=_pick(res.checks, "accel.fig2_11."))}
 <h3>The text's claims, decided by the data</h3>
 <table><tr><th class=l>claim</th><th>simulated</th><th>predicted</th><th class=l>verdict</th><th class=l>how</th></tr>
 {''.join(rows)}</table>
@@ -211,12 +216,14 @@ as a lab's file would be. Processing: {esc(p['states'])}; {p['edge_samples_dropp
 assumed) and the output-error refinement of all seven parameters of every axis. The calibration's accuracy limits: {esc(limits)}.
 The "own" recording is the one the defaults were chosen on; the other three were not looked at before.</p>
 {_case_rows(res)}
-{figure_html(plots.positions_figure(run, own.truth), "fig. 3.17", "calibrated positions and directions (arrows) "
-             "against the truth (circles), own recording")}
-{figure_html(plots.output_figure(run), "fig. 3.18", "one axis' reading against the calibrated model; the rms "
-             "residual of every axis")}
-{figure_html(plots.rate_figure(run), "fig. 3.19", "roll angular acceleration from the calibrated array (2.50) "
-             "against the motion capture's")}
+{figure_html(plots.positions_figure(run, own.truth), "fig. 3.17", "Calibrated positions and directions (arrows) "
+             "against the truth (circles), own recording: each arrow should start on its circle and point the true "
+             "way, within the calibration's accuracy limits.", checks=_pick(res.checks, "accel.calibration.own."))}
+{figure_html(plots.output_figure(run), "fig. 3.18", "One axis' reading against the calibrated model, and the rms "
+             "residual of every axis: the model should follow the reading, leaving residuals at the reading "
+             "noise's level on every axis.")}
+{figure_html(plots.rate_figure(run), "fig. 3.19", "Roll angular acceleration from the calibrated array (2.50) "
+             "should lie on the motion capture's, apart from the motion capture's own differentiated noise.")}
 <h3>Dependence on the smoothing cutoff (chosen from the readings' band: {run.settings.cutoff_hz:g} Hz here)</h3>
 <p>The regressors (3.9) are formed from poses smoothed at twice the cutoff and only then low-passed like the readings,
 so a low cutoff discards signal but bends no product of rates; a high one lets the twice-differentiated
@@ -240,7 +247,9 @@ estimate (2.50) of each subset's pdot against the motion capture's pdot (as the 
 pdot through the calibration's own low-passes (as the readings went). The prediction is the bound for the filtered reading noise ({s.noise_lsb:.3f} LSB) and each subset's calibrated
 C; against the motion capture it adds the reference's own noise, {s.reference_noise:.3g} rad/s^2 rms (attitude noise
 differentiated twice).</p>
-{figure_html(plots.subset_figure(s), "fig. 3.20", "sigma_e over subsets and the fit of (3.18)")}
+{figure_html(plots.subset_figure(s), "fig. 3.20", "sigma_e over random subsets of n axes: the means should "
+             "fall with n along the fitted a/(n-11)^2 + c of (3.18) and lie near the bound's prediction.",
+             checks=_pick(res.checks, "accel.subsets."))}
 {rows}
 <p>Fit of a/(n-11)^2 + c to the means against the motion capture: a = {s.a:.3g} +- {s.a_ci:.2g}, c = {s.c:.3g} +-
 {s.c_ci:.2g} (95 %), chi^2 per degree of freedom {s.chi2_dof:.3g}; (3.18) prints a = 1, c = 0.014. The floor c is

@@ -68,8 +68,9 @@ Every run's G_A keeps the unstable complex pair: the truth's {p0.real:.3g} +- {p
 {np.mean(poles.real):.3g} +- {np.mean(poles.imag):.3g}j, sd {np.std(poles.real, ddof=1):.2g} and
 {np.std(poles.imag, ddof=1):.2g} against the bound's {sd_re:.2g} and {sd_im:.2g} (delta method).</p>
 {_table(r)}
-{figure_html(plots.roll_fit(r), "figs. 4.23/4.24", "the first run: measured phi and the identified G_A's, for the "
-             "reference doublet (fig. 4.24, T) and the actuator doublet (fig. 4.23, S_i); inputs dotted")}
+{figure_html(plots.roll_fit(r), "figs. 4.23/4.24", "The first run: measured phi and the identified G_A's, for the "
+             "reference doublet (fig. 4.24, T) and the actuator doublet (fig. 4.23, S_i), inputs dotted: the "
+             "identified model's phi should run through the noisy measurement.")}
 <h3>The 2-DOF lateral model (4.62) from v, p and phi</h3>
 <p>Six free parameters, g and the kinematic row fixed, G tied to A. The table's bounds are much smaller than ours:
 ours are {ratio.min():.2g} ({esc(la.model.names[int(np.argmin(ratio))])}) to {ratio.max():.0f}
@@ -77,10 +78,11 @@ ours are {ratio.min():.2g} ({esc(la.model.names[int(np.argmin(ratio))])}) to {ra
 of flights would scale every bound by one factor; the text gives neither its noise nor its flights' length, so the
 comparison is recorded, not explained away (<a href="#why-identification-crb">why</a>).</p>
 {_table(la, lat.TABLE_4_3)}
-{figure_html(plots.lateral_fit(la), "fig. 4.26", "the first run: v, p and phi measured and from the identified "
-             "2-DOF model, for each doublet")}
-{figure_html(plots.normalised_errors([r, la]), "normalised errors", "every run's error in units of its Cramer-Rao "
-             "bound: about 95 % should lie within the dashed +-2, and each parameter's sample sd should be near 1")}
+{figure_html(plots.lateral_fit(la), "fig. 4.26", "The first run: v, p and phi measured and from the identified "
+             "2-DOF model, for each doublet: the model's curves should run through the measurements.")}
+{figure_html(plots.normalised_errors([r, la]), "normalised errors", "Every run's error in units of its Cramer-Rao "
+             "bound: about 95 % should lie within the dashed +-2, and each parameter's sample sd should be near 1.",
+             checks=[c for c in checks if c.name.endswith((".coverage", ".spread", ".mean"))])}
 <p>The checks: the estimator's simulator against python-control's; the truth recovered from noiseless flights; every
 run's minimum no higher than the truth's; for each parameter, the spread over the runs against the bound (ratio
 within 1 +- {ids.STAT_Z:g} / sqrt(2 (N - 1))) and the mean within {ids.STAT_Z:g} CRB / sqrt(N); the share within

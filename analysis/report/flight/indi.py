@@ -57,8 +57,10 @@ def indi_section(st, checks):
                  if np.isfinite(st.region[f]["budget"]).any())
     conds = [c for c in ((0.0, None), (0.016, 50.0)) if ("fafb",) + c in st.compare]
     figs = indi_plots.impulse_compare(st, conds) if conds else None
-    impulse_html = figure_html(figs, "impulse responses", "roll after the actuator impulse (nominal peak scaled to "
-                               f"table 4.4's {MP_FLIGHT_DEG:g} deg)") if figs else ""
+    impulse_html = figure_html(figs, "impulse responses", "Roll after the actuator impulse (nominal peak scaled to "
+                               f"table 4.4's {MP_FLIGHT_DEG:g} deg) for the nominal, static, FAFB and INDI loops "
+                               "(a law is drawn where it is stable): compare each law's peak and settling with the "
+                               "nominal loop's, in each panel's delay and filter.") if figs else ""
     ind = st.indi
     stable_points = [st.region[f]["code"] > 0 for f in (False, True)]
     all_help = all(np.all(st.region[f]["code"][m] == 3) for f, m in zip((False, True), stable_points))
@@ -84,7 +86,9 @@ below the nominal peak ({MP_FLIGHT_DEG:g} deg, table 4.4). Counts over the grid 
 {len(st.taus)} delays): {esc(counts)}. {helps} the noise would have to be
 {budget:.0f} times the {esc(PRIMARY)} array's before it outweighed the disturbance reduction at any stable point.</p>
 {figure_html(indi_plots.region_map(st), "FAFB region", "FAFB's class over gain and delay (Pade loop), the exact "
-             "delay's boundary (dashed), disk-margin contours at the actuator input, the design gain (dotted)")}
+             "delay's boundary (dashed), disk-margin contours at the actuator input, the design gain (dotted): the "
+             "Pade regions' edge should follow the exact boundary, and the design gain shows how much delay it "
+             "tolerates.", checks=[c for c in checks if ".region." in c.name or "delay_boundary" in c.name])}
 {_boundary_table(st)}
 <p>INDI (unit gain, synchronised): {indi_sync} -- the delay channel's |G| peaks at
 {ind['sup_sync'][None]:.3g} {"&lt;" if ind['sup_sync'][None] < 1 else "&ge;"} 1; its gain may go up to lambda = {ind['gain_boundary']:.4g} (2/k) with 16 ms. Not

@@ -35,7 +35,9 @@ interconnecting the blocks (G_P as two integrators, so that the derivative term 
 from the polynomial forms on the right of (4.57)/(4.58); the two agree within {AGREE:g} over
 {OMEGA[0]:g}-{OMEGA[-1]:g} rad/s.</p>
 {figure_html(plots.roll_bode(st, OMEGA), "fig. 4.25 model", "S_i, T and G_A of the model (the fits of fig. 4.25, "
-             "without its flight data): both routes")}
+             "without its flight data) by both routes, the interconnected blocks and the polynomial forms of "
+             "(4.57)/(4.58): the two should lie on each other at every frequency.",
+             checks=[c for c in checks if c.name.endswith("_two_ways")], bode=True)}
 <p>G_A has two poles in the right half plane ({esc(', '.join(f'{p:.3g}' for p in st.ga_poles))}): the text's
 "pair of unstable complex poles", counted also by the Routh array without computing a root. With the law the loop is
 {"stable" if not rhp_count(st.poles_poly) else "<b>unstable</b>"}: closed-loop poles {esc(poles)}.
@@ -46,7 +48,10 @@ Nyquist requires.</p>
 poles): it goes unstable if its gain falls below {gm:.3g} times the nominal (at {w_phase:.3g} rad/s), a downward gain
 margin of {20 * math.log10(1 / gm):.1f} dB. The balanced disk margin is alpha = {alpha:.3g}: any simultaneous gain
 change within +-{dgm:.2g} dB and phase change within +-{dpm:.1f} deg keeps the loop stable.</p>
-{figure_html(plots.roll_poles(st), "roll poles", "open-loop poles of G_A and the closed loop's, by both routes")}
+{figure_html(plots.roll_poles(st), "roll poles", "Open-loop poles of G_A and the closed loop's, by both routes: "
+             "G_A's unstable complex pair lies right of the imaginary axis, and every closed-loop pole should lie "
+             "left of it, the two routes' markers on each other.",
+             checks=[c for c in checks if "rhp" in c.name or c.name.endswith(("poles_two_ways", "nyquist"))])}
 {checks_table(checks)}"""
 
 
@@ -208,8 +213,10 @@ of 10; they are taken as first order: 10 / (s/{wl:.3g} + 1) and 10 (s/{5.0 * mat
 (4.22)) evaluated at each frequency with P = s (sI - A)^-1 B and H = s (sI - A)^-1 G, and from the blocks
 interconnected in python-control, the algebraic inner loop closed by <code>feedback</code>. The largest relative
 difference over 0.01-1000 rad/s, over all maps and loops, is {worst:.1e}: the appendix's block algebra is right.</p>
-{figure_html(sixdof_plots.singular_values(st), "figs 4.10, 4.15, 4.16 model", "largest singular values of T_o and "
-             "S_o G_Md; solid appendix A, dotted the interconnection")}
+{figure_html(sixdof_plots.singular_values(st), "figs 4.10, 4.15, 4.16 model", "Largest singular values of T_o and "
+             "S_o G_Md for each loop: appendix A's closed-loop maps (solid) should lie on the interconnected blocks "
+             "(dotted) at every frequency, and FAFB's S_o G_Md sits below the nominal loop's.",
+             checks=[c for c in checks if c.name.endswith("two_ways") or "disturbance" in c.name], bode=True)}
 <p><b>What the solved inner loop predicts, and the text's claims.</b> With K_i M B = I the accelerometer loop is
 algebraic; solved, (1 + F) u = (1 + c F) u_r - F K_i M (A x + G d). FAFB therefore leaves |1/(1 + F(jw))| of a gust
 at every frequency (a half without shaping: the "downward shift across all frequencies" of fig. 4.15) and passes the
@@ -219,14 +226,20 @@ halves the disturbance and the command together: at high frequency it rejects ha
 tracking bandwidth falls (fig. 4.10's slower response). The shaping filters move the rejection band as fig. 4.16
 says, without touching T_o. At low frequency FAFB's T_o is closer to 0 dB than the nominal loop's only in the yaw
 channel, and there by less than a tenth of a dB.</p>
-{figure_html(sixdof_plots.time_histories(st), "figs 4.10/4.15/4.16/4.19 model", f"roll through a {DOUBLET_RAD:g} rad "
+{figure_html(sixdof_plots.time_histories(st), "figs 4.10/4.15/4.16/4.19 model", f"Roll through a {DOUBLET_RAD:g} rad "
              f"doublet in phi_r and a roll-gust impulse on d_p at {GUST_AT:g} s (sized so the nominal peak is half the "
-             f"doublet), and FAFB with white noise of sd {NOISE_SD:g} on every accelerometer channel")}
+             f"doublet), and FAFB with white noise of sd {NOISE_SD:g} on every accelerometer channel: FAFB should "
+             "follow the doublet like the nominal loop and take the gust with a smaller peak.",
+             checks=[c for c in checks if "tracking" in c.name])}
 <p><b>Noise (4.48).</b> sigma_max(S_o G_Mn) rolls off at {st.noise_corner:.3g} rad/s, the pole of the yaw loop,
 which carries the largest noise gain (the text: "approximately 1 rad/s"). Roll and pitch pass less noise and roll off
 near their own natural frequency.</p>
-{figure_html(sixdof_plots.noise_singular_values(st), "fig. 4.19 model", "largest singular value of S_o G_Mn")}
-{figure_html(sixdof_plots.shaping_bode(st), "fig. 4.17 model", "the two shaping filters (first order, an assumption)")}
+{figure_html(sixdof_plots.noise_singular_values(st), "fig. 4.19 model", "Largest singular value of S_o G_Mn, the "
+             "accelerometer noise reaching the outputs: it should roll off at the yaw loop's pole, the corner the "
+             "check computes.", checks=[c for c in checks if c.name.endswith("noise_corner")])}
+{figure_html(sixdof_plots.shaping_bode(st), "fig. 4.17 model", "The two shaping filters (first order, an "
+             "assumption: the text gives only their shape): look at where each passes and where it cuts the "
+             "accelerometer feedback.")}
 {checks_table(checks)}"""
 
 
@@ -241,8 +254,9 @@ first-order accurate in time. The closed loops' step in phi_r and impulse in d_i
 <code>.ic</code>) run in ngspice with a {TMAX * 1e3:g} ms largest step; the open plants' responses by
 <code>.ac</code> (which holds the unstable plants: it solves the linear equations at each frequency). The limit is
 {AGREE_PEAK:g} of the peak.</p>
-{figure_html(plots.spice_loops(st), "flight loops in ngspice", "closed-loop phi in ngspice and python-control, and "
-             "their difference over the peak")}
+{figure_html(plots.spice_loops(st), "flight loops in ngspice", "Closed-loop phi in ngspice and python-control: the "
+             "curves should lie on each other, and their difference, as a fraction of the peak, stay below the "
+             "checks' limit.", checks=checks)}
 {checks_table(checks)}"""
 
 
@@ -263,8 +277,9 @@ closed loops get the same inputs. From the ngspice waveforms FAFB lowers the rol
 norm by {pulse['e2']:.1f} % (flights: {TABLE_4_4['Mp']:g} %, {TABLE_4_4['e2']:g} %), and the gust's position peak by
 {gust['Mp']:.1f} % and norm by {gust['e2']:.1f} % (flights: {TABLE_4_5['Mp']:g} %, {TABLE_4_5['e2']:g} %;
 <a href="#why-gust-rejection">why they differ</a>).</p>
-{figure_html(plots.spice_fafb(st), "FAFB in ngspice", "nominal, FAFB and FAFB through the sensors' pole, ngspice and "
-             "python-control")}
+{figure_html(plots.spice_fafb(st), "FAFB in ngspice", "Nominal, FAFB and FAFB through the sensors' pole, ngspice and "
+             "python-control: each pair of curves should coincide.",
+             checks=checks)}
 {checks_table(checks)}"""
 
 
@@ -321,8 +336,10 @@ the law at least that much later than the ocelli's estimate; the text gives neit
 variance scales with the square of each noise's size) and leave the mean trajectory's peak and settling time as
 they are. The optic-flow model's lag moves the ocelli-optic-flow loop (python model, noise-free):
 {", ".join(f"{lag:g} deg: Mp {mp:.3g} deg, ts {ts:.3g} s" for lag, (mp, ts) in st.of_dependence.items())}.</p>
-{figure_html(plots.ocellar_loop_trials(st), "table 4.1 in ngspice", "roll after the actuator impulse: the trials' band "
-             "and mean per D term")}
+{figure_html(plots.ocellar_loop_trials(st), "table 4.1 in ngspice", "Roll after the actuator impulse, the trials' "
+             "band and mean per D term (gyro, ocelli, ocelli-optic-flow): each mean should settle, and the band show "
+             "how much the noisy trials spread around it.",
+             checks=[c for c in checks if "trials" in c.name or "vs_equations" in c.name])}
 {checks_table(checks)}"""
 
 

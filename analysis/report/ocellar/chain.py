@@ -56,8 +56,10 @@ components. {match_text}</p>
 <table><tr><th class=l>channel</th><th>wL (rad/s)</th><th>wH (rad/s)</th><th>wo (rad/s)</th><th>Amax = -Rf/Rs</th>
 <th>peak at (rad/s)</th><th>true peak |H|</th></tr>{corner_rows}</table>
 {figure_html(plots.bode_comparison(d, "Band-pass stage: SPICE against (3.3)"), "band-pass Bode",
-             "Stage bench, forward channel's values. Top: magnitude and phase; bottom: the error against (3.3) and "
-             "the single-pole op-amp's prediction of it.")}
+             "The simulated magnitude and phase (top; stage bench, forward channel's values) should lie on (3.3) "
+             "evaluated from the schematic's values over the whole sweep; the error (bottom) stays within the checks' "
+             "bounds and grows towards the top of the sweep as the single-pole op-amp's loop gain predicts (dotted): "
+             "that is where the assumed GBW starts to matter.", checks=of(v.checks, "bandpass."), bode=True)}
 {channel_table(columns, of(v.checks, *(p for _, p in columns)))}
 <p><b>Peak gain versus Amax.</b> (3.4) gives Amax = -Rf/Rs = {f['Amax']:.3g}, but with these values
 wL = {f['wL']:.4g} rad/s lies {order} wH = {f['wH']:.4g} rad/s{": the two poles sit between the band edges and the "
@@ -132,7 +134,12 @@ def sensitivity_section(sens, assumed):
     figs = "".join(figure_html(plots.sensitivity_plot([(x, y) for x, _, y in rows], f"{name} of the ISL28208 model ({unit})",
                                                       "max |phase error| (deg)",
                                                       f"band-pass vs (3.3): dependence on {name}", mark),
-                               f"sensitivity {name}") for name, rows, mark, unit in sens)
+                               f"sensitivity {name}",
+                               f"The band-pass bench's largest phase error against (3.3) as the op-amp model's {name} "
+                               f"is changed (the marker is the assumed {mark:g} {unit}): the error should stay under "
+                               "the 0.5 deg bound at and around the assumed value, and show how far the assumption "
+                               "could be wrong before the band-pass checks would fail.", bode=True)
+                   for name, rows, mark, unit in sens)
     tables = "".join(
         f"<h3>{name}</h3><table><tr><th>{name} ({unit})</th><th>max |error| (dB)</th><th>max |error| (deg)</th></tr>"
         + "".join(f"<tr><td>{x:.3g}</td><td>{a:.4f}</td><td>{b:.3f}</td></tr>" for x, a, b in rows) + "</table>"

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from bioflight.analysis.ocellar.characterisation import plots as cplots
-from bioflight.analysis.report.html import agreement_cell, checks_table, figure_html
+from bioflight.analysis.report.html import Markup, agreement_cell, checks_table, figure_html
 
 __all__ = ["section_html"]
 
@@ -121,35 +121,44 @@ def section_html(result):
 
     figs = [
         ("Fig. 3.8 &mdash; chirp time history", cplots.chirp_time_history(r), "chirp time history",
-         "Top: the whole chirp; below: windows at 1, 15 and 80 rad/s, like the dissertation's 10, 2 and 1 s "
+         "p_hat, scaled to rad/s, should follow the true roll rate from about 1 rad/s up and fall behind above "
+         "wL. Top: the whole chirp; below: windows at 1, 15 and 80 rad/s, like the dissertation's 10, 2 and 1 s "
          "segments. The ragged p_hat at low frequency is not flicker: the renderer's finite ray bundle makes the "
          "irradiance step slightly whenever a ray crosses an edge (horizon, wall, ground texture), the band-pass "
          "differentiates those steps, and at 1 rad/s the rate itself is only 0.1-0.2 rad/s. It plays the part the "
          "lamps' flicker plays in the dissertation: a disturbance fixed in size that swamps the small low-frequency "
-         "rates."),
+         "rates.", ("sine", "circuit"), False),
         ("Fig. 3.9 &mdash; true rate to sensors", cplots.transfer_plot(r, "true"), "transfer true to sensors",
-         f"Welch H1 (Hann, {st.welch_nperseg} samples = {st.welch_nperseg / st.fs:.1f} s, half overlap; the record "
+         "Where the coherence is high, the estimated gain and phase from the true rate to p_hat should lie on the "
+         f"circuit model (dashed). Welch H1 (Hann, {st.welch_nperseg} samples = {st.welch_nperseg / st.fs:.1f} s, half overlap; the record "
          f"is lengthened to {r.chirp_motion.waveform.duration:.2f} s so that the segments tile it and its "
          "highest frequencies are used). Dashed: the circuit model with the scene's describing gain at the "
          "chirp's local amplitude, and the gyro model. The simulation has no motion-capture timing offset, so the "
-         "dilating phase delay of fig. 3.9 is absent; what phase remains is the circuit's lag."),
+         "dilating phase delay of fig. 3.9 is absent; what phase remains is the circuit's lag.", ("chirp.true_p", "sine10."), True),
         ("Fig. 3.10 &mdash; gyro to ocelli", cplots.transfer_plot(r, "gyro"), "transfer gyro to ocelli",
-         "The dissertation's ~+50&deg; lead is marked; the circuit cannot produce it (see below)."),
+         "The phase of p_hat against the gyro should follow the circuit model's lag, below zero at high frequency; "
+         "the dissertation's ~+50&deg; lead is marked, and the circuit cannot produce it (see below).",
+         ("fig3_10.", "gyro."), True),
         ("Figs. 3.11 / 3.12 &mdash; amplitude-frequency surface", cplots.surface_plot(r), "surface",
+         "Gain and phase of p_hat against the gyro should be flat over frequency and the same at every amplitude, "
+         "each line on its prediction (dashed), except where the luminance map bends at large amplitude. "
          f"{sf['amplitudes'].size} amplitudes x {sf['omegas'].size} frequencies, one stepped-sine transient per "
          "amplitude; each point is a least-squares phasor over whole periods after a settling half period or more. "
          "The simulated motor is ideal: points the dissertation's stepper could not reach "
          f"({amps[i45]:g}&deg; at {sf['omegas'][-1]:g} rad/s asks for {sf['amplitudes'][i45] * sf['omegas'][-1]:.0f} "
-         f"rad/s and {sf['amplitudes'][i45] * sf['omegas'][-1] ** 2:.0f} rad/s<sup>2</sup>) are included."),
+         f"rad/s and {sf['amplitudes'][i45] * sf['omegas'][-1] ** 2:.0f} rad/s<sup>2</sup>) are included.",
+         ("surface.",), True),
         ("Fig. 3.14 &mdash; preferred axis", cplots.preferred_axis_plot(r), "preferred axis",
-         f"{st.pa_amplitude_deg:g}&deg; sine at {st.pa_omega:g} rad/s about horizontal axes every "
+         "Each output's signed response over the axis of rotation should be a cosine peaking on its design axis "
+         f"(roll for p_hat, pitch for q_hat), tilted only by the scene's prediction. {st.pa_amplitude_deg:g}&deg; sine at {st.pa_omega:g} rad/s about horizontal axes every "
          f"{st.pa_azimuths_deg[1] - st.pa_azimuths_deg[0]:g}&deg;. The signed response is each phasor projected on "
          "the circuit's phase at that frequency, so a sign inversion would show up as a 180&deg; error. The "
          "residual tilt of the axes is the scene's: the estimator sees d(E_left - E_right)/d(pitch) = "
-         f"{math.tan(pa_p['PA_pred']) * 100:.2f} % of the roll gradient here."),
+         f"{math.tan(pa_p['PA_pred']) * 100:.2f} % of the roll gradient here.", ("pa.",), False),
     ]
-    fig_html = "".join(f"<h3>{title}</h3>{figure_html(fig, alt)}<p class=note>{html_note}</p>"
-                       for title, fig, alt, html_note in figs)
+    fig_html = "".join(f"<h3>{title}</h3>" + figure_html(fig, alt, Markup(note), checks=_checks_named(r, *names),
+                                                         bode=bode)
+                       for title, fig, alt, note, names, bode in figs)
 
     l50, l100 = lead.get(50), lead.get(100)
     other = dataclasses.replace(gy, branch="underdamped" if gy.branch == "overdamped" else "overdamped")

@@ -86,8 +86,10 @@ pass both tests.</p>""")
                            "M = pinv(C) (2.22); (2.23) re-ordered to rows [p, q]"))
         if three:
             parts.append(figure_html(id_plots.plot_gains_by_position(res), "gains by position (fig. 2.6)",
-                                     "Identified gain of each state-output pair at each position (cf. fig. 2.6); "
-                                     "the line is the mean."))
+                                     "The identified gain of each state-output pair at each random position (cf. "
+                                     "fig. 2.6), the line its mean: a state the identification keeps has gains that "
+                                     "cluster about their mean, close against its size (a small relative variance "
+                                     "R, (2.16)); a rejected one scatters widely about it.", checks=checks))
     parts.append(_reading_html(study))
     parts.append(checks_table(checks))
     return "\n".join(parts)

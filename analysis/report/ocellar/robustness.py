@@ -27,7 +27,9 @@ assumed contrast k = {conditions.k_e:g} uW/cm<sup>2</sup> per rad) that is a <b>
 {nz['equivalent_rate']:.3g} rad/s rms</b> ({np.degrees(nz['equivalent_rate']):.3g} deg/s). The scale, and with it this
 figure, is proportional to the scene contrast k.</p>
 {figure_html(plots.noise_plot(nz, nz["labels"]), "noise density",
-             "Total and the largest contributors anywhere in the plotted range; identical curves drawn once.")}
+             "The output noise density of p_hat and its largest contributors (identical curves drawn once): look at "
+             "which source sets the total inside the rate band, since the band's integral is the rms figure and the "
+             "noise-equivalent rate checked below.", checks=of(v.checks, "noise."))}
 {rows_table(contrib, ["contributor", "V rms in the rate band", "as rad/s rms"])}
 {checks_table(of(v.checks, "noise.", "scale.p_hat_per_rate"))}"""
 
@@ -75,7 +77,10 @@ nominal x (1 + N(0, tol/3)) clipped at +-tol, on {esc(tol['chain'])}, with the t
 E, the cross-axis leak (q_hat per unit roll relative to p_hat per unit roll) and the common-mode leak (p_hat for equal
 light on all four, relative to p_hat for a unit roll) at 10 rad/s, and the in-phase flicker at 100 and 120 Hz (the
 flicker section quotes its percentiles).</p>
-{figure_html(plots.tolerance_histograms(tol, nominal, scale), "tolerance histograms")}
+{figure_html(plots.tolerance_histograms(tol, nominal, scale), "tolerance histograms",
+             f"The spread over the {tol['runs']} Monte Carlo boards of the fitted corners, the matrix E and the "
+             "leaks: each histogram should sit around the nominal board's value, and its tails are the percentiles "
+             "the table quotes and the tolerance checks bound.", checks=of(v.checks, "tolerance."))}
 {rows_table(pct_rows, ["quantity"] + [f"{p}{'st' if p == 1 else 'th'} percentile" for p in PERCENTILES])}
 <p class=note>The cross-axis leak stays tiny because roll excites only the right/left channels and the pitch amplifier
 sees only fwd/aft: a misaligned mounting of the photodiodes, not the electronics, would set it. The common-mode leak is

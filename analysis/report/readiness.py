@@ -1,0 +1,157 @@
+"""Hardware readiness of a board, for the report's index page: what the run verified (ERC,
+DRC and schematic parity clean, the board simulated from its own exported netlist, its
+checks passing), what rests on an assumption or on a sibling part's datasheet, and what
+must be measured or confirmed before ordering.
+
+Everything here is computed: the verified items from the check records of the run, the
+assumptions from the device models the board's schematic names (``report.model_notes``),
+the checks that measure each assumed parameter back from its model (their ``ref`` says
+"assumed NAME"), the sweeps the report shows for some of them, and the sentences of the
+board's README that say what to confirm "before ordering" (with, where the board has a
+``BOM_PARTS.md``, its part numbers no source confirmed).
+"""
+
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from bioflight.analysis.report.model_notes import board_models, model_notes
+from bioflight.analysis.tools.paths import ROOT
+
+__all__ = ["Readiness", "board_readiness"]
+
+#: The KiCad checks every board has (``ocellar.board_checks.count_checks``), by the name's last part.
+KICAD_CHECKS = (("erc_errors", "ERC errors"), ("erc_warnings", "ERC warnings"), ("drc_violations", "DRC violations"),
+                ("drc_unconnected", "DRC unconnected items"), ("schematic_parity", "schematic parity issues"))
+
+
+@dataclass
+class Item:
+    """One line of a readiness box: what, the detail, and a verdict (True, False or None: not a verdict)."""
+    what: str
+    detail: str = ""
+    ok: object = None
+    link: str = ""          #: an anchor of the report (a check row, a section)
+    source: str = ""        #: the file the line comes from
+
+
+@dataclass
+class Readiness:
+    """A board's box: ``verified``, ``assumed`` and ``to_measure`` are lists of :class:`Item`."""
+    title: str
+    project: str
+    page: str               #: the section that reports on the board (anchor)
+    slug: str = ""          #: the box's own anchor on the index page (readiness-<slug>)
+    verified: list = field(default_factory=list)
+    assumed: list = field(default_factory=list)
+    datasheet: list = field(default_factory=list)
+    to_measure: list = field(default_factory=list)
+
+    @property
+    def ok(self):
+        return all(i.ok is not False for i in self.verified)
+
+
+def _of(checks, prefixes):
+    return [c for c in checks if c.name.startswith(tuple(prefixes))]
+
+
+def _count(checks):
+    failed = [c.name for c in checks if not c.passed]
+    return (f"{len(checks) - len(failed)} of {len(checks)} pass" + (f"; FAIL: {', '.join(failed)}" if failed else ""),
+            not failed)
+
+
+def _sentences_before_ordering(readme):
+    """The sentences of a README that say what to do before ordering, without Markdown emphasis."""
+    if not Path(readme).exists():
+        return []
+    text = re.sub(r"\s+", " ", Path(readme).read_text(encoding="utf-8"))
+    text = re.sub(r"[*`]", "", text)
+    sentences = []
+    for piece in re.split(r"(?<=[.!?])\s+(?=[A-Z(])", text):
+        if sentences and re.search(r"\b(Rev|fig|figs|p|pp|e\.g|i\.e|No|sec|ch)\.$", sentences[-1], re.I):
+            sentences[-1] += " " + piece                 # an abbreviation, not the end of a sentence
+        else:
+            sentences.append(piece)
+    out = []
+    for k, sentence in enumerate(sentences):
+        if "before ordering" in sentence.lower():
+            lead = sentences[k - 1] + " " if k and re.match(r"(This|These|It)\b", sentence) else ""
+            out.append((lead + sentence).strip())         # a sentence that points back takes its antecedent
+    return out
+
+
+def _unconfirmed_parts(bom):
+    """BOM lines of a BOM_PARTS.md table whose status says no source confirmed the part number."""
+    if not Path(bom).exists():
+        return []
+    out = []
+    for line in Path(bom).read_text(encoding="utf-8").splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")] if line.startswith("|") else []
+        if len(cells) >= 7 and "unconfirmed" in cells[-1].lower().split(".")[0]:
+            out.append(re.sub(r"[*`]", "", f"{cells[0].split(':')[0]}: {cells[2]}"))
+    return out
+
+
+def board_readiness(title, slug, project_dir, checks, kicad_prefix, families, anchor, swept=None):
+    """The :class:`Readiness` of the board in ``project_dir``.
+
+    ``kicad_prefix``: the prefix of its ERC/DRC checks (``board``); ``families``: the name
+    prefixes of every check that simulates or measures the board itself; ``anchor``: the
+    report section on the board; ``swept``: {assumed parameter: anchor of the section that
+    shows how much the results depend on it}."""
+    project_dir = Path(project_dir)
+    swept = swept or {}
+    by_name = {c.name: c for c in checks}
+    box = Readiness(title, str(project_dir.relative_to(ROOT)) if project_dir.is_relative_to(ROOT) else str(project_dir),
+                    anchor, slug)
+    kicad = []
+    for suffix, label in KICAD_CHECKS:
+        c = by_name.get(f"{kicad_prefix}.{suffix}")
+        if c is not None:
+            kicad.append(c)
+            box.verified.append(Item(label, f"{c.measured:g} (limit {c.tolerance:g})", c.passed, f"#c-{c.name}"))
+    if not kicad:
+        box.verified.append(Item("ERC and DRC", "not run (a what-if study, or the board was left out)", False))
+    board_checks = [c for c in _of(checks, families) if c not in kicad]
+    if board_checks:
+        detail, ok = _count([c for c in board_checks if c.role == "check"])
+        box.verified.append(Item("simulated from its own exported netlist and measured from its files",
+                                 f"checks: {detail}", ok, f"#{anchor}"))
+        others = [c for c in board_checks if c.role != "check"]
+        if others:
+            detail, ok = _count(others)
+            box.verified.append(Item("identities and records of the board", detail, ok, f"#{anchor}"))
+    else:
+        box.verified.append(Item("simulated from its own exported netlist", "not in this run", False))
+    for lib in board_models(project_dir):
+        notes = model_notes(lib)
+        device = lib.stem.lower()
+        for part, text in notes.carried:
+            box.datasheet.append(Item(notes.part, f"{part} {text}".strip(), None, source=f"spice/models/{lib.name}"))
+        for a in notes.assumed:
+            names = [n.strip() for n in a.name.split(",")]
+            held = [c for c in checks if c.name.startswith(device + ".")
+                    and re.search(r"\bassumed\b.*\b(" + "|".join(map(re.escape, names)) + r")\b", c.ref)]
+            where = "; from a sibling part's datasheet" if a.sibling else ""
+            verdict = None
+            if held:
+                detail, verdict = _count(held)
+                where += f"; the model holds it ({', '.join(c.name for c in held)}: {detail})"
+            sweep = next((swept[n] for n in names if n in swept), "")
+            if sweep:
+                where += "; the report shows how much the results depend on it"
+            box.assumed.append(Item(f"{notes.part} {a.name}", a.text + where, verdict,
+                                    sweep or (f"#c-{held[0].name}" if held else ""), f"spice/models/{lib.name}"))
+            box.to_measure.append(Item(f"{notes.part} {a.name}", "measure it on a real part, or read it from the "
+                                       "part's own full datasheet", None, source=f"spice/models/{lib.name}"))
+    readme = project_dir / "README.md"
+    for sentence in _sentences_before_ordering(readme):
+        box.to_measure.append(Item("before ordering", sentence, None, source=str(readme.relative_to(ROOT))
+                                   if readme.is_relative_to(ROOT) else str(readme)))
+    bom = project_dir / "BOM_PARTS.md"
+    for line in _unconfirmed_parts(bom):
+        box.to_measure.append(Item("part number unconfirmed", line, None, source=str(bom.relative_to(ROOT))
+                                   if bom.is_relative_to(ROOT) else str(bom)))
+    return box
