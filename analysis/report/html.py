@@ -258,6 +258,7 @@ def board_facts_table(summary):
 
 def output_images_html(files, items):
     """The pictures among a board's outputs (``files``: name -> path) that exist, in the order of
-    ``items`` ((name, caption) pairs), each embedded with its caption."""
-    return "".join(image_html(files[key], alt, alt) for key, alt in items
+    ``items`` ((name, alt) or (name, alt, caption)), each a figure with its caption (the alt text
+    when none is given)."""
+    return "".join(image_html(files[key], alt, rest[0] if rest else alt) for key, alt, *rest in items
                    if key in files and Path(files[key]).exists())

@@ -35,9 +35,13 @@ def _pick(checks, prefix):
 
 
 def _pictures(files):
-    out = [output_images_html(files, (("render_iso_png", "3D render (kicad-cli pcb render)"),
-                                      ("board_svg", "top: the sensors, op-amps, connectors"),
-                                      ("board_svg_bottom", "bottom (mirrored): the summing resistors")))]
+    out = [output_images_html(files, (
+        ("render_iso_png", "3D render (kicad-cli pcb render)", "3D render (kicad-cli pcb render): the two on-board "
+         "ADXL335s, the op-amps and the connectors to the flight controller and the four pods."),
+        ("board_svg", "top: the sensors, op-amps, connectors", "Top: the sensors, op-amps and connectors; the "
+         "geometry table below is read from these footprints' positions."),
+        ("board_svg_bottom", "bottom (mirrored): the summing resistors", "Bottom (mirrored): the summing "
+         "resistors of the rows, whose values the weights table compares with the geometry's.")))]
     sheets = sorted(Path(files["schematic_svg"]).glob("*.svg")) if "schematic_svg" in files else []
     for sheet in sheets:
         out.append(image_html(sheet, f"schematic {sheet.stem}", f"schematic sheet {sheet.stem}"))

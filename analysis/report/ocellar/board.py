@@ -62,9 +62,14 @@ def board_section(v, summary, files):
     b = v.data["board"]
     chain = b["chain"]
     table = board_facts_table(summary)
-    pictures = output_images_html(files, (("render_iso_png", "3D render (kicad-cli pcb render)"),
-                                          ("board_svg", "top: copper, silkscreen and outline"),
-                                          ("board_svg_bottom", "bottom (mirrored): the ground plane and its jumpers")))
+    pictures = output_images_html(files, (
+        ("render_iso_png", "3D render (kicad-cli pcb render)", "3D render (kicad-cli pcb render): the four TSL14S "
+         "windows should look out over the four edges, FWD towards the arrow on the silkscreen."),
+        ("board_svg", "top: copper, silkscreen and outline", "Top: copper, silkscreen and outline. The signals are "
+         "routed on this layer; each band-pass's Rf, Cf and Cs sit against the op-amp pins they serve."),
+        ("board_svg_bottom", "bottom (mirrored): the ground plane and its jumpers", "Bottom (mirrored): the ground "
+         "plane should be whole under every op-amp input, broken only by the short jumpers the copper section "
+         "measures.")))
     sheets = sorted(Path(files["schematic_svg"]).glob("*.svg")) if "schematic_svg" in files else []
     # one picture per sheet file: a sheet used several times (the band-pass) is drawn once
     file_of = {p.sheet_name: p.sheet_file.name for p in b["parts"]}
