@@ -144,8 +144,10 @@ def board_readiness(title, slug, project_dir, checks, kicad_prefix, families, an
                 where += "; the report shows how much the results depend on it"
             box.assumed.append(Item(f"{notes.part} {a.name}", a.text + where, verdict,
                                     sweep or (f"#c-{held[0].name}" if held else ""), f"spice/models/{lib.name}"))
-            box.to_measure.append(Item(f"{notes.part} {a.name}", "measure it on a real part, or read it from the "
-                                       "part's own full datasheet", None, source=f"spice/models/{lib.name}"))
+        if notes.assumed:
+            box.to_measure.append(Item(notes.part, "measure on a real part, or read from the part's own full "
+                                       "datasheet, the assumed " + ", ".join(a.name for a in notes.assumed),
+                                       None, source=f"spice/models/{lib.name}"))
     readme = project_dir / "README.md"
     for sentence in _sentences_before_ordering(readme):
         box.to_measure.append(Item("before ordering", sentence, None, source=str(readme.relative_to(ROOT))
