@@ -92,8 +92,14 @@ def _plain(fragment):
 
 
 def _first_sentence(text):
-    m = re.match(r"(.+?[.;])(\s|$)", text)
-    return m.group(1) if m else text
+    """Up to the first full stop or semicolon outside parentheses that ends a word (not "fig.", "cf.")."""
+    depth = 0
+    for k, ch in enumerate(text):
+        depth += (ch == "(") - (ch == ")")
+        if ch in ".;" and depth == 0 and (k + 1 == len(text) or text[k + 1].isspace()):
+            if not re.search(r"\b(figs?|cf|e\.g|i\.e|eq|ch|sec|p)\.$", text[:k + 1], re.I):
+                return text[:k + 1]
+    return text
 
 
 class _Pictures:
@@ -103,11 +109,11 @@ class _Pictures:
         self.files = {}          # relative path -> bytes
         self.named = {}          # placeholder digest -> relative path (first use names it)
 
-    def place(self, key, ext, wanted):
+    def place(self, key, wanted):
+        """The path of the picture ``key``: ``wanted`` on its first use, the same file after that."""
         if key not in self.named:
-            path = wanted
-            self.files[path] = assets.content(key)
-            self.named[key] = path
+            self.files[wanted] = assets.content(key)
+            self.named[key] = wanted
         return self.named[key]
 
 
@@ -121,8 +127,7 @@ def _number_figures(body, page_number, page_slug, counter, pictures, figures, se
         attrs, inner = m.group(1), m.group(2)
 
         def src(p):
-            return pictures.place(p.group(1), p.group(2), f"img/{page_slug}/fig-{number.replace('.', '-')}."
-                                                          f"{p.group(2)}")
+            return pictures.place(p.group(1), f"img/{page_slug}/{anchor}.{p.group(2)}")
         inner = assets.PLACEHOLDER.sub(src, inner)
         label = f'<b class="fignum">Figure {number}.</b> '
         if "<figcaption" in inner:
@@ -138,8 +143,8 @@ def _number_figures(body, page_number, page_slug, counter, pictures, figures, se
 
     body = _FIGURE.sub(one, body)
     # a picture outside a figure still becomes a file of its page
-    return assets.PLACEHOLDER.sub(lambda p: pictures.place(p.group(1), p.group(2),
-                                                           f"img/{page_slug}/{p.group(1)[:12]}.{p.group(2)}"), body)
+    return assets.PLACEHOLDER.sub(lambda p: pictures.place(p.group(1), f"img/{page_slug}/{p.group(1)[:12]}."
+                                                                      f"{p.group(2)}"), body)
 
 
 def _dedupe_ids(text):
