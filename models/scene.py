@@ -46,6 +46,7 @@ __all__ = [
     "rotation_matrix",
     "ray_bundle",
     "clear_of_boxes",
+    "distinct_poses",
     "radiance",
     "render_luminances",
     "render_luminance",
@@ -344,42 +345,75 @@ def clear_of_boxes(scene: Scene, points, margin_m: float = 0.0) -> np.ndarray:
     return ~np.any(inside, axis=1)
 
 
+def distinct_poses(positions, rotations, tol: float = 1e-9):
+    """Group poses that coincide to within ``tol``, so each is rendered once.
+
+    A periodic excitation returns to the same poses every period (and a sine twice per
+    period); rendering each distinct pose once and copying its luminance to the repeats
+    gives the same luminance to within what a pose change of ``tol`` makes.
+
+    Parameters
+    ----------
+    positions : array_like, shape (K, 3)
+        World positions (metres).
+    rotations : array_like, shape (K, 3, 3)
+        Body-to-world rotations.
+    tol : float, optional
+        Grid (metres, and units of the rotation entries) on which poses are compared: poses
+        in one cell of it are one pose; poses closer than ``tol`` that straddle a cell
+        boundary are merely rendered twice.
+
+    Returns
+    -------
+    first : numpy.ndarray of int, shape (D,)
+        Index of the first occurrence of each distinct pose, in ascending order.
+    inverse : numpy.ndarray of int, shape (K,)
+        For every pose the entry of ``first`` it repeats: ``poses[first][inverse]``.
+    """
+    pos = np.atleast_2d(np.asarray(positions, dtype=float))
+    rot = np.asarray(rotations, dtype=float).reshape(pos.shape[0], 9)
+    key = np.round(np.concatenate([pos, rot], axis=1) / tol).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)  # number the distinct poses by first occurrence
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return first[order], rank[inverse.reshape(-1)]
+
+
 def _ground_radiance(scene: Scene, origin, hit) -> np.ndarray:
     """Ground radiance at hit points ``hit`` (..., 3) seen from ``origin`` (..., 3)."""
     base = np.full(hit.shape[:-1], scene.ground_radiance)
     if scene.texture_amplitude == 0.0 or len(scene.texture_phases) == 0:
         return base
-    xy = hit[..., :2]
-    arg = xy @ scene.texture_wavevectors.T + scene.texture_phases
+    k = scene.texture_wavevectors
+    arg = hit[..., 0, None] * k[:, 0] + hit[..., 1, None] * k[:, 1] + scene.texture_phases
     tex = np.sin(arg).sum(axis=-1) / np.sqrt(len(scene.texture_phases))
-    dist = np.linalg.norm(xy - origin[..., :2], axis=-1)
+    dist = np.hypot(hit[..., 0] - origin[..., 0], hit[..., 1] - origin[..., 1])
     fade = np.exp(-dist / scene.texture_fade_m)
     val = base * (1.0 + scene.texture_amplitude * fade * tex)
     return np.clip(val, 0.0, scene.max_radiance)
 
 
-def _box_hits(scene: Scene, origins, dirs, boxes):
-    """Slab test of rays against a subset of boxes.
+#: Metres added to each box's bounding sphere by the per-ray cull of :func:`_box_hits`, and
+#: the slack on the cosine of its angular radius: far above the rounding of the
+#: single-precision slab test (about 1e-7 of a distance of at most a few hundred metres) and
+#: of the single-precision cull, so the cull never drops a box the slab test would hit.
+_CULL_MARGIN_M = 1e-3
+_CULL_COS_SLACK = 1e-6
 
-    ``origins`` (K, 3), ``dirs`` (K, R, 3), ``boxes`` index array. Returns the
-    distance to the nearest box (inf where none is hit) and its radiance.
-    The three slabs are handled one axis at a time on (K, R, B) arrays, which
-    is much faster in numpy than reducing over a trailing axis of length 3.
+
+def _slab_entry(lo, hi, inv32):
+    """Single-precision slab test: entry and exit distances along each ray.
+
+    ``lo``, ``hi`` are the box corners relative to the ray origins and ``inv32`` the inverse
+    ray directions, float32 with the three axes first (broadcast together after it). The
+    slabs are taken one axis at a time, much faster in numpy than reducing over a short
+    axis; single precision is ample for distances of a few hundred metres.
     """
-    K, R, _ = dirs.shape
-    if boxes.size == 0:
-        return np.full((K, R), np.inf), np.zeros((K, R))
-    d = np.where(np.abs(dirs) < 1e-12, 1e-12, dirs)
-    inv = 1.0 / d
-    # Single precision is ample for distances of a few hundred metres and
-    # halves the memory traffic of the (K, R, B) arrays.
-    lo = (scene.box_min[boxes][None, :, :] - origins[:, None, :]).astype(np.float32)  # (K, B, 3)
-    hi = (scene.box_max[boxes][None, :, :] - origins[:, None, :]).astype(np.float32)
-    inv32 = inv.astype(np.float32)
     tnear = tfar = None
     for a in range(3):
-        ta = lo[:, None, :, a] * inv32[:, :, None, a]  # (K, R, B)
-        tb = hi[:, None, :, a] * inv32[:, :, None, a]
+        ta = lo[a] * inv32[a]
+        tb = hi[a] * inv32[a]
         t_in = np.minimum(ta, tb)
         t_out = np.maximum(ta, tb, out=tb)
         if tnear is None:
@@ -387,27 +421,112 @@ def _box_hits(scene: Scene, origins, dirs, boxes):
         else:
             np.maximum(tnear, t_in, out=tnear)
             np.minimum(tfar, t_out, out=tfar)
+    return tnear, tfar
+
+
+def _box_shade(scene: Scene, boxes, origins, d, inv) -> np.ndarray:
+    """Radiance of the face through which each ray enters its box ``boxes``.
+
+    ``origins``, ``d`` (clamped away from zero) and ``inv = 1 / d`` have shape (..., 3). The
+    entry face is on the axis whose slab is entered last (the first such axis on a tie);
+    its outward normal points against the ray along that axis. Roofs get ``roof_shade``,
+    walls ``wall_shade`` plus the sun term.
+    """
+    t = np.minimum((np.take(scene.box_min, boxes, axis=0) - origins) * inv,
+                   (np.take(scene.box_max, boxes, axis=0) - origins) * inv)
+    t0, t1, t2 = t[..., 0], t[..., 1], t[..., 2]
+    axis = np.where((t0 >= t1) & (t0 >= t2), 0, np.where(t1 >= t2, 1, 2))
+    sign = -np.sign(np.where(axis == 0, d[..., 0], np.where(axis == 1, d[..., 1], d[..., 2])))
+    sun = np.array([np.cos(scene.sun_azimuth), np.sin(scene.sun_azimuth), 0.0])
+    roof = (axis == 2) & (sign < 0.0)
+    wall = scene.wall_shade + scene.sun_shade * np.clip(sign * np.take(sun, axis), 0.0, None)
+    return np.take(scene.box_albedo, boxes) * np.where(roof, scene.roof_shade, wall)
+
+
+def _inverse_directions(d):
+    """Ray directions with components below 1e-12 in magnitude set to 1e-12, and their inverses."""
+    d = np.where(np.abs(d) < 1e-12, 1e-12, d)
+    return d, 1.0 / d
+
+
+def _axis_first32(x) -> np.ndarray:
+    """(..., 3) float64 -> contiguous float32 (3, prod(...))."""
+    return np.ascontiguousarray(x.reshape(-1, 3).T, dtype=np.float32)
+
+
+def _box_hits(scene: Scene, origins, dirs, boxes):
+    """Nearest box along each ray and its radiance: a per-ray cull, then the slab test.
+
+    ``origins`` (K, 3), unit ``dirs`` (K, R, 3), ``boxes`` an index array. A ray can hit a
+    box only if it passes through the box's bounding sphere (grown by ``_CULL_MARGIN_M``),
+    that is if its angle to the sphere's centre is at most the sphere's angular radius; one
+    product of the rays with the centre directions finds those (ray, box) pairs (about one
+    per ray in the generated city, against some twenty listed boxes) and the slab test runs
+    on them alone. Returns the distance to the nearest box (inf where none is hit) and its
+    radiance (0 there), shape (K, R): those of the slab test over every listed box
+    (:func:`_box_hits_dense`), ties going to the box listed first.
+    """
+    K, R, _ = dirs.shape
+    t_hit = np.full((K, R), np.inf)
+    value = np.zeros((K, R))
+    B = boxes.size
+    if B == 0:
+        return t_hit, value
+    bmin, bmax = scene.box_min[boxes], scene.box_max[boxes]
+    reach = 0.5 * np.linalg.norm(bmax - bmin, axis=1) + _CULL_MARGIN_M
+    towards = 0.5 * (bmin + bmax)[None, :, :] - origins[:, None, :]  # (K, B, 3)
+    dist = np.linalg.norm(towards, axis=2)
+    inside = dist <= reach  # the origin is inside the sphere: every ray is a candidate
+    towards /= np.maximum(dist, 1e-12)[..., None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos_cone = np.where(inside, -np.inf, np.sqrt(np.clip(1.0 - (reach / dist) ** 2, 0.0, 1.0)) - _CULL_COS_SLACK)
+    near = np.matmul(dirs.astype(np.float32), towards.transpose(0, 2, 1).astype(np.float32))  # (K, R, B)
+    pair = np.flatnonzero(near >= cos_cone.astype(np.float32)[:, None, :])
+    if pair.size == 0:
+        return t_hit, value
+    ray, j = np.divmod(pair, B)  # ray = k R + r; pairs come grouped by ray, boxes in listed order
+    kb = ray // R * B + j
+    d, inv = _inverse_directions(dirs)
+    lo = _axis_first32(bmin[None, :, :] - origins[:, None, :])  # (3, K B)
+    hi = _axis_first32(bmax[None, :, :] - origins[:, None, :])
+    tnear, tfar = _slab_entry(np.take(lo, kb, axis=1), np.take(hi, kb, axis=1),
+                              np.take(_axis_first32(inv), ray, axis=1))
     hit = (tnear <= tfar) & (tfar > 0.0)
-    tn = np.where(hit, np.maximum(tnear, np.float32(0.0)), np.float32(np.inf))
+    tn = np.where(hit, np.where(tnear > 0.0, tnear, np.float32(0.0)), np.float32(np.inf))
+    # Nearest hit of each ray, the first listed box on a tie: the bits of a non-negative
+    # float32 order like the numbers, so (bits << 32 | pair index) has its minimum there.
+    key = (tn.view(np.int32).astype(np.int64) << 32) | np.arange(pair.size, dtype=np.int64)
+    starts = np.flatnonzero(np.r_[True, ray[1:] != ray[:-1]])
+    best = np.minimum.reduceat(key, starts) & 0xFFFFFFFF
+    best = best[np.take(hit, best)]
+    rows = np.take(ray, best)  # (np.take and np.put: numpy's fancy indexing is several times slower)
+    np.put(t_hit, rows, np.take(tn, best))
+    shade = _box_shade(scene, np.take(boxes, np.take(j, best)), np.take(origins, rows // R, axis=0),
+                       np.take(d.reshape(-1, 3), rows, axis=0), np.take(inv.reshape(-1, 3), rows, axis=0))
+    np.put(value, rows, shade)
+    return t_hit, value
+
+
+def _box_hits_dense(scene: Scene, origins, dirs, boxes):
+    """Slab test of every ray against every listed box, on (K, R, B) arrays.
+
+    The reference :func:`_box_hits` must reproduce (the tests compare them): same
+    arguments, same results.
+    """
+    K, R, _ = dirs.shape
+    B = boxes.size
+    if B == 0:
+        return np.full((K, R), np.inf), np.zeros((K, R))
+    d, inv = _inverse_directions(dirs)
+    lo = _axis_first32(scene.box_min[boxes][None, :, :] - origins[:, None, :]).reshape(3, K, 1, B)
+    hi = _axis_first32(scene.box_max[boxes][None, :, :] - origins[:, None, :]).reshape(3, K, 1, B)
+    tnear, tfar = _slab_entry(lo, hi, _axis_first32(inv).reshape(3, K, R, 1))  # (K, R, B)
+    hit = (tnear <= tfar) & (tfar > 0.0)
+    tn = np.where(hit, np.where(tnear > 0.0, tnear, np.float32(0.0)), np.float32(np.inf))
     best = np.argmin(tn, axis=2)  # (K, R)
     t_hit = np.take_along_axis(tn, best[..., None], axis=2)[..., 0].astype(float)
-    # Entry face of the nearest box: the axis whose slab is entered last.
-    bmin = scene.box_min[boxes][best] - origins[:, None, :]  # (K, R, 3)
-    bmax = scene.box_max[boxes][best] - origins[:, None, :]
-    t_in3 = np.minimum(bmin * inv, bmax * inv)
-    axis = np.argmax(t_in3, axis=2)
-    # Outward face normal points against the ray along the entry axis.
-    sign = -np.sign(np.take_along_axis(d, axis[..., None], axis=2)[..., 0])
-    normal = np.zeros((K, R, 3))
-    np.put_along_axis(normal, axis[..., None], sign[..., None], axis=2)
-    sun = np.array([np.cos(scene.sun_azimuth), np.sin(scene.sun_azimuth), 0.0])
-    shade = np.where(
-        normal[..., 2] < -0.5,
-        scene.roof_shade,
-        scene.wall_shade + scene.sun_shade * np.clip(normal @ sun, 0.0, None),
-    )
-    value = scene.box_albedo[boxes][best] * shade
-    return t_hit, value
+    shade = _box_shade(scene, np.take(boxes, best), origins[:, None, :], d, inv)
+    return t_hit, np.where(np.isfinite(t_hit), shade, 0.0)
 
 
 def _visible_boxes(scene: Scene, origins, axes, half_angle) -> np.ndarray:
@@ -418,7 +537,7 @@ def _visible_boxes(scene: Scene, origins, axes, half_angle) -> np.ndarray:
     rad = 0.5 * np.linalg.norm(scene.box_max - scene.box_min, axis=1)
     v = centre[None, :, :] - origins[:, None, :]  # (K, B, 3)
     dist = np.linalg.norm(v, axis=2)
-    cos_ang = np.einsum("kbi,ki->kb", v, axes) / np.maximum(dist, 1e-12)
+    cos_ang = (v * axes[:, None, :]).sum(axis=2) / np.maximum(dist, 1e-12)
     ang = np.arccos(np.clip(cos_ang, -1.0, 1.0))
     spread = np.arcsin(np.clip(rad[None, :] / np.maximum(dist, 1e-12), 0.0, 1.0))
     vis = (dist <= rad[None, :]) | (ang <= half_angle + spread + 1e-9)
@@ -445,15 +564,30 @@ def radiance(scene: Scene, origins, dirs, boxes=None) -> np.ndarray:
     o = np.asarray(origins, dtype=float)
     d = np.asarray(dirs, dtype=float)
     idx = np.arange(scene.n_boxes) if boxes is None else np.asarray(boxes, dtype=int)
-    t_box, box_val = _box_hits(scene, o, d, idx)
-    dz = d[..., 2]
+    t_box, box_value = _box_hits(scene, o, d, idx)
+    K, R = t_box.shape
+    flat = d.reshape(-1, 3)
+    dz = flat[:, 2]
     down = dz > 1e-12
-    t_ground = np.where(down, -o[:, None, 2] / np.where(down, dz, 1.0), np.inf)
+    t_ground = np.where(down, -np.repeat(o[:, 2], R) / np.where(down, dz, 1.0), np.inf)
+    box = t_box.reshape(-1) < t_ground
     sky = scene.sky_horizon + (scene.sky_zenith - scene.sky_horizon) * np.clip(-dz, 0.0, 1.0)
-    hit_point = o[:, None, :] + np.where(np.isfinite(t_ground), t_ground, 0.0)[..., None] * d
-    ground = _ground_radiance(scene, np.broadcast_to(o[:, None, :], d.shape), hit_point)
-    out = np.where(down, ground, sky)
-    return np.where(t_box < t_ground, box_val, out)
+    out = np.where(box, box_value.reshape(-1), sky)
+    seen = np.flatnonzero(down & ~box)  # the ground where no box stands in front of it
+    origin = np.take(o, seen // R, axis=0)
+    hit = origin + np.take(t_ground, seen)[:, None] * np.take(flat, seen, axis=0)
+    np.put(out, seen, _ground_radiance(scene, origin, hit))
+    return out.reshape(K, R)
+
+
+def _rotate(rot, v) -> np.ndarray:
+    """``rot @ v`` for rotations (K, 3, 3) and vectors (R, 3): (K, R, 3), in plain numpy.
+
+    Element by element rather than by a BLAS product, so the result does not depend on
+    the BLAS build or its threads.
+    """
+    return (rot[:, None, :, 0] * v[None, :, None, 0] + rot[:, None, :, 1] * v[None, :, None, 1]
+            + rot[:, None, :, 2] * v[None, :, None, 2])
 
 
 def render_luminances(
@@ -478,8 +612,8 @@ def render_luminances(
     bundle : RayBundle, optional
         Ray set and angular response (default :func:`ray_bundle`).
     max_elements : int, optional
-        Memory bound: poses are processed in chunks so that the slab test
-        arrays hold about this many entries.
+        Memory bound: poses are processed in chunks so that the (pose, ray, box) arrays of
+        the cull hold about this many entries.
 
     Returns
     -------
@@ -494,18 +628,16 @@ def render_luminances(
     if rot.shape[0] != K:
         raise ValueError("positions and rotations must describe the same number of poses")
     out = np.empty((K, dirs_body.shape[0]))
-    per_pose = b.n_rays * 3 * max(scene.n_boxes, 1)
-    chunk = max(1, int(max_elements // per_pose))
+    chunk = max(1, int(max_elements // (b.n_rays * max(scene.n_boxes, 1))))
     for i, axis in enumerate(dirs_body):
         rays_body = b.directions(axis)  # (R, 3)
         axis_unit = axis / np.linalg.norm(axis)
         for s in range(0, K, chunk):
             sl = slice(s, min(K, s + chunk))
-            rays = np.einsum("kab,rb->kra", rot[sl], rays_body)
-            axes = rot[sl] @ axis_unit
+            axes = _rotate(rot[sl], axis_unit[None])[:, 0]
             boxes = _visible_boxes(scene, pos[sl], axes, b.half_angle)
-            L = radiance(scene, pos[sl], rays, boxes)
-            out[sl, i] = (L @ b.weights) / scene.max_radiance
+            L = radiance(scene, pos[sl], _rotate(rot[sl], rays_body), boxes)
+            out[sl, i] = (L * b.weights).sum(axis=1) / scene.max_radiance
     return out
 
 

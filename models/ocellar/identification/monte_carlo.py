@@ -26,7 +26,7 @@ from bioflight.models.ocellar.identification.signals import (
 )
 from bioflight.models.ocellar.identification.statistics import fit_gain, partial_f_ratio, relative_variance, symmetrise
 from bioflight.models.ocellar.ocellus import FOUR_OCELLI, THREE_OCELLI, OcellarConfiguration, estimation_matrix
-from bioflight.models.scene import Scene, make_scene, ray_bundle, render_luminances
+from bioflight.models.scene import Scene, distinct_poses, make_scene, ray_bundle, render_luminances
 
 __all__ = ["simulate_gains", "analyse", "run_identification", "identify"]
 
@@ -55,8 +55,27 @@ def _simulation_filters(lum, settings: IdentificationSettings):
     return np.array([f[0] for f in fitted]), np.array([f[1] for f in fitted])
 
 
+def _filters(gains, corners, settings: IdentificationSettings):
+    """Discrete high-pass filter of each excitation, each distinct (corner, gain) built once."""
+    built = {}
+    out = []
+    for k, wc in zip(gains, corners):
+        # constant luminance (no fitted filter): any filter gives zero
+        key = (float(wc), float(k)) if np.isfinite(wc) else (settings.hpf_cutoff_rad_s, settings.hpf_gain)
+        if key not in built:
+            built[key] = high_pass_filter(key[0], settings.sample_rate_hz, key[1])
+        out.append(built[key])
+    return out
+
+
 def _position_gains(args):
-    """Gains, fit errors and filters of every (output, state) pair at one pose."""
+    """Gains, fit errors and filters of every (output, state) pair at one pose.
+
+    The eight excitations are rendered in one call, each distinct pose once: a sine
+    returns to the same poses every period and passes most of them twice per period, so
+    the 8 x 175 samples of the default settings hold about 200 distinct poses
+    (:func:`bioflight.models.scene.distinct_poses`).
+    """
     scene, directions, settings, position, heading = args
     bundle = ray_bundle(settings.n_rays, settings.fov_deg, settings.response_exponent)
     xs, poss, rots, wins = [], [], [], []
@@ -69,17 +88,15 @@ def _position_gains(args):
         poss.append(pos)
         rots.append(rot)
         wins.append(settings.analysis_slice(s))
-    lum_all = render_luminances(scene, np.concatenate(poss), np.concatenate(rots), directions, bundle)
+    poss, rots = np.concatenate(poss), np.concatenate(rots)
+    first, repeat = distinct_poses(poss, rots)
+    lum_all = render_luminances(scene, poss[first], rots[first], directions, bundle)[repeat]
     lum_all = lum_all * settings.luminance_scale
     lum = np.split(lum_all, np.cumsum([x.size for x in xs])[:-1])
     gains, corners = _simulation_filters(lum, settings)
     c = np.empty((lum_all.shape[1], len(STATES)))
     s2 = np.empty_like(c)
-    for j, (x, w) in enumerate(zip(xs, wins)):
-        if np.isfinite(corners[j]):
-            b, a = high_pass_filter(corners[j], settings.sample_rate_hz, gains[j])
-        else:  # constant luminance: any filter gives zero
-            b, a = high_pass_filter(settings.hpf_cutoff_rad_s, settings.sample_rate_hz, settings.hpf_gain)
+    for j, (x, w, (b, a)) in enumerate(zip(xs, wins, _filters(gains, corners, settings))):
         y = apply_high_pass(lum[j], b, a)
         c[:, j], s2[:, j] = fit_gain(x[w], y[w])
     return c, s2, gains, corners
