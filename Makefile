@@ -11,8 +11,9 @@ $(STAMP): pyproject.toml scripts/setup.sh
 report: $(STAMP)
 	$(PY) -m bioflight.analysis.cli report --out build/report
 
+# Two pytest-xdist workers, one per core; the BLAS keeps its own thread count (see test-one-thread).
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2
 
 # The suite again with one BLAS thread (two pytest workers): nothing may depend on the thread count.
 test-one-thread: $(STAMP)
