@@ -1,5 +1,7 @@
 """Monte Carlo identification (2.10)-(2.22), on reduced runs."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
@@ -12,6 +14,7 @@ from bioflight.models.ocellar.identification import (
     compare_rate_gains,
     dissertation_reading,
     expected_rate_gains,
+    expected_rate_gains_of,
     fit_gain,
     fit_high_pass,
     format_result,
@@ -37,17 +40,24 @@ J = {s: k for k, s in enumerate(STATES)}
 # ----------------------------------------------------------- independent expectation
 
 
-def _continuum_luminance(alpha, lz, lh, lg, half_angle, n_theta=300, n_phi=600):
-    """I of a horizontal ocellus pitched up by alpha, by dense quadrature of the
-    sky/ground model over its cone (cosine response); written independently of
-    the ray bundle used by the renderer."""
-    th = (np.arange(n_theta) + 0.5) * half_angle / n_theta
-    ph = (np.arange(n_phi) + 0.5) * 2 * np.pi / n_phi
-    t, p = np.meshgrid(th, ph, indexing="ij")
+def _continuum_luminance(alpha, lz, lh, lg, half_angle, n_theta=4000):
+    """I of a horizontal ocellus pitched up by alpha, by quadrature of the sky/ground
+    model over its cone (cosine response); written independently of the ray bundle
+    used by the renderer.
+
+    At off-axis angle t and azimuth phi about the axis, the sine of the elevation is
+    up = a + b sin(phi) with a = cos(t) sin(alpha), b = sin(t) cos(alpha). The sky
+    (up > 0) covers the azimuths where sin(phi) > s0 = -a/b: an arc of length
+    pi - 2 asin(s0), over which sin(phi) integrates to 2 sqrt(1 - s0^2) (s0 clipped to
+    [-1, 1]: all sky or all ground). The azimuth integral is therefore closed-form and
+    only t is summed, by the midpoint rule."""
+    t = (np.arange(n_theta) + 0.5) * half_angle / n_theta
     w = np.cos(t) * np.sin(t)
-    up = np.cos(t) * np.sin(alpha) + np.sin(t) * np.sin(p) * np.cos(alpha)  # sin(elevation)
-    L = np.where(up > 0, lh + (lz - lh) * up, lg)
-    return (L * w).sum() / w.sum() / lz
+    a, b = np.cos(t) * np.sin(alpha), np.sin(t) * np.cos(alpha)
+    s0 = np.clip(-a / b, -1.0, 1.0)
+    arc = np.pi - 2.0 * np.arcsin(s0)
+    ring = lg * (2.0 * np.pi - arc) + lh * arc + (lz - lh) * (a * arc + 2.0 * b * np.sqrt(1.0 - s0**2))
+    return (w * ring).sum() / (2.0 * np.pi * w.sum()) / lz
 
 
 def _expected_rate_gain(settings, lz=1.0, lh=0.6, lg=0.2):
@@ -173,6 +183,18 @@ def test_symmetrise_three_ocellus_by_hand():
 # --------------------------------------------------------------- signals by hand
 
 
+@pytest.mark.parametrize("wc, fs, gain", [(40.0, 50.0, None), (11.5, 50.0, None), (17.0, 50.0, 3.0), (0.3, 200.0, 1.0)])
+def test_high_pass_coefficients_are_scipys_bilinear_transform(wc, fs, gain):
+    from scipy import signal
+
+    wp = 2.0 * fs * np.tan(wc / (2.0 * fs))
+    k = wc if gain is None else gain
+    b_ref, a_ref = signal.bilinear([k * wp / wc, 0.0], [1.0, wp], fs=fs)
+    b, a = high_pass_filter(wc, fs, gain)
+    assert_allclose(b, b_ref, rtol=1e-13, atol=0)
+    assert_allclose(a, a_ref, rtol=1e-13, atol=1e-15)
+
+
 def test_high_pass_is_a_differentiator_below_the_corner():
     fs, wc = 200.0, 40.0
     b, a = high_pass_filter(wc, fs)
@@ -229,11 +251,15 @@ def test_reduced_city_run_has_analytic_structure(city_results):
 
 
 def test_identification_is_deterministic():
-    s = IdentificationSettings(n_positions=2, n_rays=48)
+    s = IdentificationSettings(n_positions=3, n_rays=48)
     a = identify(THREE_OCELLI, s)
     b = identify(THREE_OCELLI, s)
     assert_array_equal(a.c, b.c)
     assert_array_equal(a.positions, b.positions)
+    # two worker processes: the same numbers, gathered in the order of the poses
+    two = identify(THREE_OCELLI, replace(s, n_workers=2))
+    assert_array_equal(two.c, a.c)
+    assert_array_equal(two.s2, a.s2)
     other = identify(THREE_OCELLI, IdentificationSettings(n_positions=2, n_rays=48, seed=s.seed + 1))
     assert not np.array_equal(a.positions, other.positions)
 
@@ -311,6 +337,18 @@ def test_expected_rate_gains_match_featureless_monte_carlo(featureless_result):
 @pytest.fixture(scope="module")
 def city_results(city_settings):
     return run_identification(settings=city_settings)
+
+
+def test_expectations_of_several_configurations_share_their_renders(city_settings, city_results):
+    # The forward and side ocelli of the two configurations are rendered once for both:
+    # the same numbers as each configuration's own expectation.
+    scene = make_scene(city_settings.scene_seed, city_settings.n_boxes)
+    r4 = city_results[FOUR_OCELLI.name]
+    both = expected_rate_gains_of((THREE_OCELLI, FOUR_OCELLI), scene, city_settings, r4.positions, r4.headings)
+    for cfg in (THREE_OCELLI, FOUR_OCELLI):
+        alone = expected_rate_gains(scene, cfg, city_settings, r4.positions, r4.headings)
+        assert_allclose(both[cfg.name].c, alone.c, rtol=1e-12, atol=1e-15)
+        assert_allclose(both[cfg.name].R_se, alone.R_se, rtol=1e-9)
 
 
 def test_expected_rate_gains_match_city_monte_carlo(city_settings, city_results):

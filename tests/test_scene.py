@@ -4,9 +4,11 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
+from bioflight.models import scene as scene_module
 from bioflight.models.scene import (
     Scene,
     clear_of_boxes,
+    distinct_poses,
     featureless_scene,
     make_scene,
     radiance,
@@ -131,3 +133,56 @@ def test_clear_of_boxes():
 def test_radiances_above_maximum_are_refused():
     with pytest.raises(ValueError):
         featureless_scene(sky_zenith=0.5, ground_radiance=0.6)
+
+
+def _near_box_rays(scene, n_poses, n_rays, seed):
+    """Origins just outside the walls of the boxes (inside their bounding spheres), and
+    random unit rays with a few along the axes."""
+    rng = np.random.default_rng(seed)
+    box = rng.integers(0, scene.n_boxes, 20 * n_poses)
+    lo, hi = scene.box_min[box], scene.box_max[box]
+    pts = lo + rng.uniform(0.0, 1.0, (box.size, 3)) * (hi - lo)
+    axis = rng.integers(0, 2, box.size)  # a wall facing x or y
+    side = rng.integers(0, 2, box.size)
+    gap = rng.uniform(0.05, 2.0, box.size)
+    rows = np.arange(box.size)
+    pts[rows, axis] = np.where(side == 1, hi[rows, axis] + gap, lo[rows, axis] - gap)
+    pts[:, 2] = np.minimum(pts[:, 2], -0.3)
+    pts = pts[clear_of_boxes(scene, pts, 0.02)][:n_poses]
+    rays = rng.normal(size=(len(pts), n_rays, 3))
+    rays[:, :5] = [[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, -1, 0], [1e-13, -1, 0]]
+    return pts, rays / np.linalg.norm(rays, axis=2, keepdims=True)
+
+
+@pytest.mark.parametrize("seed", [0, 3, 11])
+def test_culled_box_test_equals_the_test_of_every_box(seed):
+    # The per-ray cull keeps only the (ray, box) pairs whose bounding sphere the ray meets;
+    # it must drop nothing the slab test over every box would hit, origins inside a
+    # bounding sphere and rays along the axes included: the same distances and radiances.
+    scene = make_scene(seed, 50)
+    pts, rays = _near_box_rays(scene, 40, 300, seed)
+    assert len(pts) == 40
+    boxes = np.arange(scene.n_boxes)
+    t, value = scene_module._box_hits(scene, pts, rays, boxes)
+    t_ref, value_ref = scene_module._box_hits_dense(scene, pts, rays, boxes)
+    assert np.isfinite(t).mean() > 0.1  # the test sees boxes
+    assert_array_equal(t, t_ref)
+    assert_array_equal(value, value_ref)
+
+
+def test_render_of_distinct_poses_repeats_the_periodic_render():
+    # A sine's poses repeat every period and (about the swing's middle) twice per period:
+    # 175 samples of a 1 Hz roll at 50 Hz hold 25 distinct attitudes.
+    scene = make_scene(4)
+    t = np.arange(175) / 50.0
+    rot = rotation_matrix(np.sin(2 * np.pi * t), 0.0, 0.7)
+    pos = np.tile(_clear_positions(scene, 1)[0], (t.size, 1))
+    first, repeat = distinct_poses(pos, rot)
+    assert first.size == 25 and first[0] == 0 and np.all(np.diff(first) > 0)
+    assert_allclose(rot[first][repeat], rot, atol=1e-12)
+    dirs = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
+    full = render_luminances(scene, pos, rot, dirs, ray_bundle(64))
+    assert_allclose(render_luminances(scene, pos[first], rot[first], dirs, ray_bundle(64))[repeat], full,
+                    rtol=0, atol=1e-12)
+    # distinct poses stay distinct
+    assert distinct_poses(pos + np.arange(t.size)[:, None] * 1e-6, rot)[0].size == t.size

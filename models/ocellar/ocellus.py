@@ -39,6 +39,7 @@ __all__ = [
     "estimation_matrix",
     "common_mode_vector",
     "mirror_symmetries",
+    "distinct_directions",
 ]
 
 #: Unit vector toward the zenith in body axes when the body is level (z is down).
@@ -278,6 +279,39 @@ def common_mode_vector(configuration: OcellarConfiguration) -> np.ndarray:
         common-mode luminance change is read as pitch rate.
     """
     return np.ones(configuration.n)
+
+
+def distinct_directions(configurations, atol: float = 1e-12):
+    """The pointing directions of several configurations, each shared direction once.
+
+    Used to render an ocellus that two configurations share (the forward and side
+    ocelli of the three- and four-ocellus sensors) once for both.
+
+    Parameters
+    ----------
+    configurations : sequence of OcellarConfiguration
+    atol : float, optional
+        Directions closer than this (componentwise) are one.
+
+    Returns
+    -------
+    directions : numpy.ndarray, shape (m, 3)
+        In order of first appearance.
+    rows : list of list of int
+        For each configuration, the row of ``directions`` of each of its ocelli.
+    """
+    unique: list[np.ndarray] = []
+    rows = []
+    for cfg in configurations:
+        idx = []
+        for e in cfg.directions:
+            match = [k for k, u in enumerate(unique) if np.allclose(u, e, rtol=0.0, atol=atol)]
+            if not match:
+                unique.append(e)
+                match = [len(unique) - 1]
+            idx.append(match[0])
+        rows.append(idx)
+    return np.array(unique).reshape(-1, 3), rows
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from bioflight.models.ocellar.identification import (
     IdentificationSettings,
     dissertation_reading,
-    expected_rate_gains,
+    expected_rate_gains_of,
     run_identification,
 )
 from bioflight.models.ocellar.ocellus import THREE_OCELLI
@@ -29,13 +29,15 @@ class IdentificationStudy:
 
 
 def _expect(results, settings):
+    """Expectations of every configuration of one run (the same poses), shared ocelli rendered once."""
     scene = make_scene(settings.scene_seed, settings.n_boxes)
-    return {name: expected_rate_gains(scene, res.configuration, settings, res.positions, res.headings)
-            for name, res in results.items()}
+    first = next(iter(results.values()))
+    return expected_rate_gains_of([res.configuration for res in results.values()], scene, settings,
+                                  first.positions, first.headings)
 
 
 def run_study(n_workers=1, progress=False):
-    """Run everything; a few minutes on two cores (the report caches it)."""
+    """Run everything; about 20 s of CPU (the report caches it)."""
     settings = IdentificationSettings(n_workers=n_workers)
     results = run_identification(settings=settings, progress=progress)
     reading_settings = dissertation_reading(n_workers=n_workers)

@@ -13,11 +13,11 @@ from scipy import integrate
 from bioflight.models.ocellar.identification.settings import FINAL_STATES, IdentificationResult, IdentificationSettings
 from bioflight.models.ocellar.identification.signals import _rodrigues, filter_response, sample_poses
 from bioflight.models.ocellar.identification.statistics import relative_variance
-from bioflight.models.ocellar.ocellus import OcellarConfiguration, measurement_matrix
+from bioflight.models.ocellar.ocellus import OcellarConfiguration, distinct_directions, measurement_matrix
 from bioflight.models.scene import Scene, ray_bundle, render_luminances, rotation_matrix
 
 __all__ = ["horizon_gradient", "linear_sensor_relations", "luminance_gradients", "RateGainExpectation",
-           "expected_rate_gains", "RateGainCheck", "compare_rate_gains"]
+           "expected_rate_gains", "expected_rate_gains_of", "RateGainCheck", "compare_rate_gains"]
 
 # ------------------------------------------------------- independent expectations
 
@@ -264,30 +264,53 @@ def expected_rate_gains(
     -------
     RateGainExpectation
     """
+    return expected_rate_gains_of((configuration,), scene, settings, positions, headings, n_nodes)[configuration.name]
+
+
+def expected_rate_gains_of(
+    configurations,
+    scene: Scene,
+    settings: IdentificationSettings,
+    positions=None,
+    headings=None,
+    n_nodes: int = 16,
+) -> dict[str, RateGainExpectation]:
+    """:func:`expected_rate_gains` of several configurations, shared ocelli rendered once.
+
+    Returns
+    -------
+    dict
+        ``configuration.name -> RateGainExpectation``.
+    """
     if positions is None or headings is None:
         positions, headings = sample_poses(scene, settings)
     amplitude, omega = settings.excitation("p")
     swing = amplitude / omega
     bundle = ray_bundle(settings.n_rays, settings.fov_deg, settings.response_exponent)
-    grad = luminance_gradients(scene, configuration.directions, positions, headings, swing, n_nodes, bundle)
-    grad = grad * settings.luminance_scale
+    directions, rows = distinct_directions(configurations)
+    grad_all = luminance_gradients(scene, directions, positions, headings, swing, n_nodes, bundle)
+    grad_all = grad_all * settings.luminance_scale
     factor = 1.0 if settings.hpf_fit != "none" else linear_sensor_relations(settings)["rate_factor"]
-    c = factor * grad
-    rv, rv_se, _ = _jackknife_relative_variance(c)
-    se = c.std(axis=0, ddof=1) / np.sqrt(c.shape[0]) if c.shape[0] > 1 else np.full(c.shape[1:], np.inf)
-    return RateGainExpectation(
-        states=FINAL_STATES,
-        gradient=grad,
-        factor=float(factor),
-        swing_rad=swing,
-        c=c,
-        C_bar=c.mean(axis=0),
-        C_bar_se=se,
-        R=rv,
-        R_se=rv_se,
-        positions=np.asarray(positions),
-        headings=np.asarray(headings),
-    )
+    out = {}
+    for cfg, idx in zip(configurations, rows):
+        grad = grad_all[:, idx]
+        c = factor * grad
+        rv, rv_se, _ = _jackknife_relative_variance(c)
+        se = c.std(axis=0, ddof=1) / np.sqrt(c.shape[0]) if c.shape[0] > 1 else np.full(c.shape[1:], np.inf)
+        out[cfg.name] = RateGainExpectation(
+            states=FINAL_STATES,
+            gradient=grad,
+            factor=float(factor),
+            swing_rad=swing,
+            c=c,
+            C_bar=c.mean(axis=0),
+            C_bar_se=se,
+            R=rv,
+            R_se=rv_se,
+            positions=np.asarray(positions),
+            headings=np.asarray(headings),
+        )
+    return out
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,13 @@ from bioflight.models.ocellar.identification.signals import (
     state_trajectory,
 )
 from bioflight.models.ocellar.identification.statistics import fit_gain, partial_f_ratio, relative_variance, symmetrise
-from bioflight.models.ocellar.ocellus import FOUR_OCELLI, THREE_OCELLI, OcellarConfiguration, estimation_matrix
+from bioflight.models.ocellar.ocellus import (
+    FOUR_OCELLI,
+    THREE_OCELLI,
+    OcellarConfiguration,
+    distinct_directions,
+    estimation_matrix,
+)
 from bioflight.models.scene import Scene, distinct_poses, make_scene, ray_bundle, render_luminances
 
 __all__ = ["simulate_gains", "analyse", "run_identification", "identify"]
@@ -268,21 +274,11 @@ def run_identification(
     """
     settings = IdentificationSettings() if settings is None else settings
     scene = make_scene(settings.scene_seed, settings.n_boxes) if scene is None else scene
-    unique: list[np.ndarray] = []
-    rows = []
-    for cfg in configurations:
-        idx = []
-        for e in cfg.directions:
-            match = [k for k, u in enumerate(unique) if np.allclose(u, e, atol=1e-12)]
-            if not match:
-                unique.append(e)
-                match = [len(unique) - 1]
-            idx.append(match[0])
-        rows.append(idx)
+    unique, rows = distinct_directions(configurations)
     positions, headings = sample_poses(scene, settings)
     start = time.perf_counter()
     c, s2, gains, corners = simulate_gains(
-        scene, np.array(unique), settings, positions, headings, progress, return_filters=True
+        scene, unique, settings, positions, headings, progress, return_filters=True
     )
     runtime = time.perf_counter() - start
     return {

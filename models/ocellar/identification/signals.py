@@ -37,13 +37,22 @@ def high_pass_filter(
         differentiator (gain ``K omega / wc``, phase +90 deg); above it the
         gain tends to ``K``. The corner is pre-warped and the numerator
         scaled with it, so the low-frequency gain ``K / wc`` is kept exactly.
+
+    Notes
+    -----
+    ``g s / (s + wp)`` with ``g = K wp / wc`` and ``s = 2 fs (1 - z^-1) / (1 + z^-1)``
+    is ``g 2 fs (1 - z^-1) / ((2 fs + wp) + (wp - 2 fs) z^-1)``; the coefficients are
+    written out: what ``scipy.signal.bilinear`` returns, without the polynomial algebra that
+    made it cost milliseconds a call.
     """
     fs = float(sample_rate_hz)
     if not 0.0 < cutoff_rad_s < np.pi * fs:
         raise ValueError("cutoff must lie between 0 and the Nyquist rate pi*fs")
     wp = 2.0 * fs * np.tan(cutoff_rad_s / (2.0 * fs))
     k = cutoff_rad_s if gain is None else float(gain)
-    return signal.bilinear([k * wp / cutoff_rad_s, 0.0], [1.0, wp], fs=fs)
+    den = 2.0 * fs + wp
+    b0 = k * wp / cutoff_rad_s * 2.0 * fs / den
+    return np.array([b0, -b0]), np.array([1.0, (wp - 2.0 * fs) / den])
 
 
 def filter_response(cutoff_rad_s: float, sample_rate_hz: float, omega, gain: float | None = None):
