@@ -28,8 +28,15 @@ unit solid angle: its response is wider than the cosine used here, and
 ``ray_bundle(..., response_exponent=-3)`` models it.)
 
 What belongs here: scene construction, Euler-angle rotations, ray bundles,
-vectorised ray casting (slab test) and the luminance integral. No dynamics,
-no filtering, no I/O.
+vectorised ray casting and the luminance integral, and the grouping of repeated
+poses so each is rendered once. No dynamics, no filtering, no I/O.
+
+Ray casting keeps, for each ray, the boxes whose bounding sphere it passes through
+(one product of the rays with the spheres' directions; under one box per ray in the
+generated city) and runs the single-precision slab test on those pairs alone, which
+gives the result of the slab test against every box. Gathers use ``np.take``, several
+times faster than numpy's fancy indexing, and nothing goes through BLAS, so renders do
+not depend on its build or threads.
 """
 
 from __future__ import annotations
