@@ -35,8 +35,9 @@ Ray casting keeps, for each ray, the boxes whose bounding sphere it passes throu
 (one product of the rays with the spheres' directions; under one box per ray in the
 generated city) and runs the single-precision slab test on those pairs alone, which
 gives the result of the slab test against every box. Gathers use ``np.take``, several
-times faster than numpy's fancy indexing, and nothing goes through BLAS, so renders do
-not depend on its build or threads.
+times faster than numpy's fancy indexing. The values of a render never pass through BLAS
+(its one product, the cull's, only picks the pairs to test, with margins far above its
+rounding), so renders do not depend on the BLAS build or its threads.
 """
 
 from __future__ import annotations
