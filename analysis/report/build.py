@@ -12,7 +12,6 @@ the tool versions -- so a run after a schematic edit repeats only what simulates
 """
 
 import datetime as _dt
-import os
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -85,7 +84,7 @@ def _build(args, out):
 
         # what needs no ocellar circuit starts at once; what simulates it, once the board is exported
         if not args.no_identification:
-            submit("identification", study_jobs.identification(progress, max(1, min(2, os.cpu_count() or 1))))
+            submit("identification", study_jobs.identification(progress, 1))   # ~20 s of CPU: one process
         if not getattr(args, "no_accel", False):
             submit("accel", study_jobs.accelerometers(progress, ACCEL_PROJECT.directory))
 
