@@ -24,11 +24,12 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from bioflight.analysis.devices.isl28208 import params as opamp_params
 from bioflight.analysis.devices.tsl14s import photoreceptor
 from bioflight.analysis.ocellar.chain import LIGHT_NODES
 from bioflight.analysis.ocellar.conditions import DEFAULT
 from bioflight.analysis.ocellar.estimator_checks import mismatch_leaks
-from bioflight.analysis.ocellar.fitting import fit_bandpass
+from bioflight.analysis.ocellar.fitting import fit_bandpass, fit_bandpass_many
 from bioflight.analysis.ocellar.robustness.flicker import expected as expected_flicker
 from bioflight.analysis.tools.errors import SimulationError, ValueFormatError
 from bioflight.analysis.tools.ngspice import run_script, vector_key
@@ -77,6 +78,10 @@ def _deck(chain, samples, elements, conditions, first):
     vref = chain.node("vref")
     outs = " ".join(f"v({chain.node(o)})" for o in ("p_hat", "q_hat", "cm"))
     bps = " ".join(f"v({chain.node('bp_' + c)})" for c in chain.channels)
+    # keep only the vectors printed below: each AC analysis otherwise builds a plot of every
+    # node and branch, which took about half of ngspice's time (the numbers are the same)
+    saved = ["p_hat", "q_hat", "cm", "vref", "pd_fwd"] + [f"bp_{c}" for c in chain.channels]
+    lines.append(".save " + " ".join(f"v({chain.node(n)})" for n in saved))
     fmin, fmax = SWEEP_W[0] / (2 * np.pi), SWEEP_W[-1] / (2 * np.pi)
     per_dec = (len(SWEEP_W) - 1) / np.log10(fmax / fmin)
     sweep = f"ac dec {per_dec:.10g} {fmin:.10g} {fmax * 1.0001:.10g}"
@@ -148,6 +153,24 @@ def _simulate(chain, samples, elements, conditions, progress):
     return [parsed[k] for k in range(len(samples))]
 
 
+def _fit_sweeps(parsed):
+    """The band-pass fit (3.3) of every run's forward-channel sweep, bp_fwd / pd_fwd; all runs
+    at once when they share one frequency grid (they do: one ``ac dec`` command)."""
+    grids, ratios = [], []
+    for k, item in enumerate(parsed):
+        bp_rows, pd_rows = item["sweep"]
+        complete = (len(bp_rows) >= 10 and len(bp_rows) == len(pd_rows) and all(len(e) >= 5 for e in item["exc"])
+                    and all(len(item["flk"].get(f, {})) == 2 for f in FLICKER_HZ))
+        if not complete:
+            raise SimulationError(f"tolerance Monte Carlo: run {k} returned incomplete results")
+        order = sorted(bp_rows)
+        grids.append(np.array([bp_rows[i][0] for i in order]))
+        ratios.append(np.array([bp_rows[i][1] for i in order]) / np.array([pd_rows[i][1] for i in order]))
+    if all(g.shape == grids[0].shape and np.array_equal(g, grids[0]) for g in grids):
+        return fit_bandpass_many(2 * np.pi * grids[0], np.array(ratios))
+    return [fit_bandpass(2 * np.pi * g, r) for g, r in zip(grids, ratios)]
+
+
 def run(chain, runs=1000, seed=20150101, conditions=DEFAULT, progress=False, sensor=None):
     """Run the Monte Carlo over ``chain.elements``; returns per-run arrays and predictions."""
     if runs < MIN_RUNS:
@@ -157,6 +180,7 @@ def run(chain, runs=1000, seed=20150101, conditions=DEFAULT, progress=False, sen
     if not elements:
         raise ValueFormatError(f"{chain.name}: no valued parts listed for the tolerance Monte Carlo")
     sensor = photoreceptor() if sensor is None else sensor
+    opamp = opamp_params()          # read from the model file once, not once per run
     samples = draw(chain.values, elements, runs, seed)
     parsed = _simulate(chain, samples, elements, conditions, progress)
     name = lambda node: vector_key(f"v({chain.node(node)})")
@@ -164,17 +188,10 @@ def run(chain, runs=1000, seed=20150101, conditions=DEFAULT, progress=False, sen
     ripple = conditions.ripple_depth * conditions.e0
     out = {k: [] for k in ("wL", "wH", "wo", "E", "cross_p_to_q", "cm_into_p")}
     flicker = {f: {"p_hat": [], "q_hat": [], "p_pred": [], "q_pred": []} for f in FLICKER_HZ}
+    fits = _fit_sweeps(parsed)
     for k, item in enumerate(parsed):
-        bp_rows, pd_rows = item["sweep"]
-        complete = (len(bp_rows) >= 10 and len(bp_rows) == len(pd_rows) and all(len(e) >= 5 for e in item["exc"])
-                    and all(len(item["flk"].get(f, {})) == 2 for f in FLICKER_HZ))
-        if not complete:
-            raise SimulationError(f"tolerance Monte Carlo: run {k} returned incomplete results")
-        order = sorted(bp_rows)
-        f = np.array([bp_rows[i][0] for i in order])
-        fit = fit_bandpass(2 * np.pi * f, np.array([bp_rows[i][1] for i in order])
-                           / np.array([pd_rows[i][1] for i in order]))
-        lo, hi = fit["poles"]
+        lo, hi = fits[k]["poles"]
+        fit = fits[k]
         out["wL"].append(lo)
         out["wH"].append(hi)
         out["wo"].append(fit["wo"])
@@ -186,7 +203,7 @@ def run(chain, runs=1000, seed=20150101, conditions=DEFAULT, progress=False, sen
         out["cm_into_p"].append(leaks["cm_into_p"])
         values_k = sampled_values(chain.values, elements, samples[k])
         for fl in FLICKER_HZ:
-            pred = expected_flicker(values_k, fl, {}, ripple, sensor)
+            pred = expected_flicker(values_k, fl, {}, ripple, sensor, opamp)
             flicker[fl]["p_hat"].append(abs(item["flk"][fl][about("p_hat")]) * ripple)
             flicker[fl]["q_hat"].append(abs(item["flk"][fl][about("q_hat")]) * ripple)
             flicker[fl]["p_pred"].append(pred["p_hat"])
