@@ -139,6 +139,22 @@ def test_sine_at_10_rad_s_matches_the_circuit(viewpoint, chain):
     assert gy == pytest.approx(complex(MPU6000_DLPF3.response(w)), rel=1e-3)
 
 
+def test_one_sample_step_is_within_its_trapezoidal_warp(viewpoint, chain):
+    """The transient steps one sample (sensor_loop.STEP_OPTIONS). The trapezoidal rule turns
+    w into (2/h) tan(w h / 2), a relative (w h)^2 / 12, and the response moves by that times
+    |d ln H / d ln w| < 1: at 100 rad/s the run at h differs from the run at h / 2 by less
+    than (w h)^2 / 12 (3/4 of the warp at h, the rest is h / 2's own)."""
+    w, amp, h = 100.0, math.radians(3), 1e-3
+    seq = mo.stepped_sines(amp, [w])
+    t, e, _ = sl.prepare_inputs(seq, seq.duration, viewpoint, chain.channels)
+    x = {}
+    for step in (h, h / 2):
+        out = sl.spice_transient(chain, t, e, tmax=step)
+        m = t >= seq.segments[0].fit_from - 1e-9
+        x[step] = chz.phasor(t[m], out["p_hat"][m], w)
+    assert abs(x[h] / x[h / 2] - 1) < (w * h) ** 2 / 12
+
+
 def test_preferred_axes_with_few_azimuths(viewpoint, chain):
     azimuths = np.radians(np.arange(0, 180, 30))
     seq = mo.azimuth_sweep(math.radians(5), 20.0, azimuths)

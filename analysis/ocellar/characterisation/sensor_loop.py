@@ -29,8 +29,8 @@ The chain of ch. 3.2 with the stepper motor replaced by a motion profile
    ngspice syntax: ngspice 46 stops with "parameter value out of range or the
    wrong type".) The operating point is solved with the
    file's first row (the file source's value at t = 0), so the circuit starts in
-   the steady state of the initial irradiance. ``tran`` runs with a maximum step of
-   half a sample.
+   the steady state of the initial irradiance. ``tran`` steps one sample at a time
+   (:data:`STEP_OPTIONS`, see there for why and for the error of that step).
 4. **Outputs.** v(p_hat) - v(vref) and v(q_hat) - v(vref) are resampled by a cubic
    spline onto the uniform sample grid, beside the true body rates and the gyro
    model's output.
@@ -56,7 +56,7 @@ from bioflight.models import scene as sc
 from bioflight.models.gyro import MPU6000_DLPF3
 from bioflight.models.motion import axis_rotation
 
-__all__ = ["CHANNEL_DIRECTIONS", "Viewpoint", "AxisTable", "open_position", "open_viewpoint",
+__all__ = ["CHANNEL_DIRECTIONS", "STEP_OPTIONS", "Viewpoint", "AxisTable", "open_position", "open_viewpoint",
            "motion_irradiance", "spice_transient", "LoopResult", "prepare_inputs", "finish_loop",
            "run_loop", "uniform_times"]
 
@@ -64,6 +64,17 @@ __all__ = ["CHANNEL_DIRECTIONS", "Viewpoint", "AxisTable", "open_position", "ope
 CHANNEL_DIRECTIONS = {"fwd": (1.0, 0.0, 0.0), "aft": (-1.0, 0.0, 0.0), "right": (0.0, 1.0, 0.0),
                       "left": (0.0, -1.0, 0.0), "median": (1.0, 0.0, 0.0)}
 TABLE_STEP = math.radians(0.05)
+#: The transient's step control. ngspice's truncation-error estimate (on the capacitor
+#: charges) reads every slope break of the linearly interpolated 1 kHz irradiance as
+#: curvature: with it the step fell to 0.2-0.4 ms and a quarter of the steps were rejected,
+#: about 3.8 solved points per sample, for breaks that are an artefact of the table and
+#: carry no signal. A charge tolerance far above any charge in the circuit turns that
+#: estimate off, and the step is the maximum step, one sample (``spice_transient``'s
+#: ``tmax``). Its error is the trapezoidal rule's frequency warp, w -> (2/h) tan(w h / 2):
+#: a relative (w h)^2 / 12, 1.3e-3 at 125 rad/s with h = 1 ms, which moves the rate
+#: response by that times |d ln H / d ln w| <= 0.65 (under 0.1 % in gain, 0.05 deg in phase);
+#: ``tests/test_characterisation.py`` bounds the difference to a run at half the step.
+STEP_OPTIONS = ".options chgtol=1e3"
 
 
 def uniform_times(duration, fs):
@@ -272,7 +283,7 @@ def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="s
     extra_nodes : sequence of str
         Chain node roles (``'pd_right'``, ``'bp_left'``...) to return as well.
     tmax : float, optional
-        Largest internal time step (default half a sample).
+        The internal time step (default one sample; :data:`STEP_OPTIONS`).
 
     Returns
     -------
@@ -285,7 +296,7 @@ def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="s
     if e.shape != (times.size, len(chain.channels)):
         raise ValueError(f"irradiance has shape {e.shape}, expected {(times.size, len(chain.channels))}")
     dt = float(times[1] - times[0])
-    tmax = 0.5 * dt if tmax is None else tmax
+    tmax = dt if tmax is None else tmax
     lights = [LIGHT_NODES[c] for c in chain.channels]
     roles = ["p_hat", "q_hat", "vref"] + [r for r in extra_nodes if r in chain.nodes]
     vectors = [f"v({chain.node(r)})" for r in roles]
@@ -300,6 +311,8 @@ def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="s
             f"ALIGHT %vd([{ports}]) light_table",
             f'.model light_table filesource (file="{table}" amploffset=[{zeros}] amplscale=[{ones}] '
             "timeoffset=0 timescale=1 timerelative=false amplstep=false)",
+            STEP_OPTIONS,
+            ".save " + " ".join(vectors),     # only what is read back: less to store per point
         ]
         deck = f"* {chain.name}: sensor loop, {times[-1]:g} s\n" + chain.text + "\n".join(lines)
         run = run_deck(deck, [Analysis(f"tran {dt:.9g} {times[-1]:.9g} 0 {tmax:.9g}", vectors)],

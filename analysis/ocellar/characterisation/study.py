@@ -195,9 +195,12 @@ def segment_phasors(loop, segment):
     m = (loop.t >= segment.start + segment.fit_from - 1e-9) & (loop.t < segment.stop - 1e-9)
     t = loop.t[m] - segment.start
     w = segment.motion.waveform.omega
-    out = {k: phasor(t, getattr(loop, k)[m], w)
-           for k in ("rate", "p", "q", "p_hat", "q_hat", "gyro_p", "gyro_q")}
-    out["irradiance"] = phasor(t, loop.irradiance[m], w)
+    names = ("rate", "p", "q", "p_hat", "q_hat", "gyro_p", "gyro_q")
+    # one least-squares solve for every signal: they share the design matrix of phasor()
+    columns = np.column_stack([getattr(loop, k)[m] for k in names] + [loop.irradiance[m]])
+    x = phasor(t, columns, w)
+    out = {k: x[i] for i, k in enumerate(names)}
+    out["irradiance"] = x[len(names):]
     out["omega"] = w
     out["samples"] = int(m.sum())
     return out
@@ -663,8 +666,10 @@ class Tolerances:
     welch_phase_deg: float = 2.0
     pa_scene_deg: float = 0.3
     why: dict = field(default_factory=lambda: {
-        "fidelity": "op-amp loop gain at 125 rad/s > 1e4 (0.4 MHz GBW), trapezoidal step <= 0.5 ms "
-                    "((w h)^2/12 < 3e-4), cubic resampling: each below 0.05 %; 10x margin",
+        "fidelity": "op-amp loop gain at 125 rad/s > 1e4 (0.4 MHz GBW): below 0.01 %; the trapezoidal step "
+                    "of one sample, h = 1 ms (frequency warp (w h)^2/12 = 1.3e-3 at 125 rad/s, times "
+                    "|d ln H / d ln w| <= 0.65): below 0.09 %; cubic resampling of points 1 ms apart "
+                    "((w h)^4/384): below 0.01 %; together about 0.1 %, 5x margin",
         "sine": "fidelity budget plus aliasing of the scene's harmonics at 1 kHz sampling",
         "surface": "as the sines, at up to 45 deg where the irradiance holds strong harmonics",
         "welch": "H1 of a swept sine is not that of a stationary signal: the angle amplitude and with it "
