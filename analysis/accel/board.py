@@ -19,6 +19,7 @@ far end of each pod connector (the pods are not on this board), with +5V on J1.
 import re
 import tempfile
 from dataclasses import dataclass, replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -172,6 +173,14 @@ def _drive_nodes(board):
     return names
 
 
+def _board_deck(text, bench, drives):
+    return "* accelerometer daughterboard: KiCad export + bench\n" + text + "\n".join(list(bench) + list(drives))
+
+
+def _board_node(nodes, c, a):
+    return f"{nodes[c]}_{a}"
+
+
 def board_bench(board, project=PROJECT, workdir=None):
     """The exported netlist with its bench (:class:`network_sim.Bench`); the export is checked
     against the schematic's values part by part, so the analysis and the simulation are one circuit."""
@@ -193,10 +202,8 @@ def board_bench(board, project=PROJECT, workdir=None):
     for k, chip in pods:
         n = chip.name
         bench.append(f"XPOD{k + 1} 0 +3V0 {n}_X {n}_Y {n}_Z {nodes[k]}_x {nodes[k]}_y {nodes[k]}_z ADXL335")
-
-    def deck(drives):
-        return "* accelerometer daughterboard: KiCad export + bench\n" + text + "\n".join(bench + list(drives))
-    return Bench("board netlist", board_network(board), deck, lambda c, a: f"{nodes[c]}_{a}",
+    return Bench("board netlist", board_network(board), partial(_board_deck, text, tuple(bench)),
+                 partial(_board_node, tuple(nodes)),
                  tuple(ROW_NET.values()), "VREF", board.cx.copy())
 
 

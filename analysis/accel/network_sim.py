@@ -13,6 +13,7 @@ or as the AC amplitudes of one state at a time (frequency domain).
 """
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from scipy import signal
@@ -82,9 +83,13 @@ def deck(design, drive_lines):
     return "\n".join(lines)
 
 
+def _design_node(c, a):
+    return f"a{a}{c}"
+
+
 def design_bench(design):
     """The design netlist (written here from the rows' E96 values, not from KiCad)."""
-    return Bench("design netlist", design, lambda drives: deck(design, drives), lambda c, a: f"a{a}{c}",
+    return Bench("design netlist", design, partial(deck, design), _design_node,
                  tuple(f"out{k}" for k in range(6)), "ref", np.full(len(design.labels), CX))
 
 
