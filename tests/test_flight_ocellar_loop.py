@@ -17,8 +17,14 @@ def setup():
 
 
 @pytest.fixture(scope="module")
-def honest(setup):
-    return ol.ocellar_loop_study(setup, n_trials=2)
+def gyro():
+    """The trials that read no board, computed on their own (as a caller that keeps them does)."""
+    return ol.gyro_part(n_trials=2)
+
+
+@pytest.fixture(scope="module")
+def honest(setup, gyro):
+    return ol.ocellar_loop_study(setup, n_trials=2, gyro=gyro)
 
 
 def _v(st):
@@ -74,6 +80,31 @@ def test_a_stable_undamped_loop_would_fail(honest):
     poles = honest.undamped_poles
     st = dataclasses.replace(honest, undamped_poles=-np.abs(poles.real) + 1j * poles.imag)
     assert not _v(st)["flight.ocellar_loop.undamped.rhp_poles"]
+
+
+def test_the_gyro_part_is_the_same_on_one_worker_and_reads_no_board(gyro, tmp_path):
+    """The board-free trials do not depend on the worker count, and their deck holds no part of the board."""
+    one = ol.gyro_part(n_trials=2, workers=1)
+    for field in ("trials", "second", "quiet", "python"):
+        assert np.array_equal(getattr(one, field), getattr(gyro, field)), field
+    text = ol.deck(None, "gyro", tmp_path / "noise.txt")
+    assert "TSL14S" not in text and "Ascene" not in text and "XU1" not in text
+
+
+def test_a_gyro_part_for_other_trials_is_refused(setup, gyro):
+    other = dataclasses.replace(gyro, trials=gyro.trials[:1])
+    with pytest.raises(ValueError, match="gyro part was drawn for 1 trials"):
+        ol.ocellar_loop_study(setup, n_trials=2, gyro=other)
+
+
+def test_the_second_route_side_by_side_is_each_trial_alone(setup):
+    """Trials run side by side (two configurations, two seeds each) are the trials run one at a time."""
+    both = ol.second_route(setup, ["ocelli", "ocelli_of"], [[7, 8], [9, 10]], rate=500.0)
+    for row, (config, seed) in enumerate([("ocelli", 7), ("ocelli", 8)]):
+        alone = ol.second_route(setup, [config], [[seed]], rate=500.0)[0][0]
+        assert np.allclose(both[0][row], alone, rtol=0, atol=1e-12 * np.max(np.abs(alone)))
+    alone = ol.second_route(setup, ["ocelli_of"], [[10]], rate=500.0)[0][0]
+    assert np.allclose(both[1][1], alone, rtol=0, atol=1e-12 * np.max(np.abs(alone)))
 
 
 def test_metrics_of_a_known_trajectory():

@@ -2,7 +2,9 @@
 D-term configurations.
 
 One deck per trial holds the board's own exported netlist (``analysis.ocellar.board.board_chain4``),
-the 1-DOF roll plant of ``spice/flight/flight.lib`` (G_A (4.60), G_P = 1/s^2), the scene and the law:
+the 1-DOF roll plant of ``spice/flight/flight.lib`` (G_A (4.60), G_P = 1/s^2), the scene and the law (the
+gyro-damped trials, which read no board, fly without it: :func:`gyro_part` runs them on their own, for a
+caller that keeps them across edits of the board):
 
 * **Scene.** The roll angle phi (a node, rad) sets each photodiode's irradiance through an XSPICE
   ``pwl`` table: the characterisation's roll table (``AxisTable`` of the procedural scene at the
@@ -35,6 +37,7 @@ from pathlib import Path
 
 import control as ct
 import numpy as np
+from scipy.optimize import brentq
 
 from bioflight.analysis.flight.roll import canonical_poles, rhp_count
 from bioflight.analysis.flight.spice_loops import committed_library, peak_error
@@ -43,8 +46,9 @@ from bioflight.analysis.tools.ngspice import Analysis, run_deck
 from bioflight.models.flight import damping, roll
 
 __all__ = ["CONFIGS", "TABLE_4_1", "N_TRIALS", "T_END", "T_IMPULSE", "PULSE_S", "FLICKER_HZ", "FLICKER_DEPTH",
-           "LUMINANCE_NOISE", "GYRO_NOISE", "LoopSetup", "loop_setup", "python_loop", "metrics", "OcellarLoopStudy",
-           "ocellar_loop_study", "ocellar_loop_checks", "SETTLE_DEG"]
+           "LUMINANCE_NOISE", "GYRO_NOISE", "CHANNELS", "BOARD_CONFIGS", "GYRO_TMAX", "BOARD_TMAX", "BOARD_OPTIONS",
+           "LoopSetup", "loop_setup", "gyro_loop", "gyro_amplitude", "python_loop", "metrics", "GyroPart", "gyro_part",
+           "second_route", "OcellarLoopStudy", "ocellar_loop_study", "ocellar_loop_checks", "SETTLE_DEG"]
 
 CONFIGS = ("undamped", "gyro", "ocelli", "ocelli_of")
 #: table 4.1: MSE, MSE_tr, MSE_ss (deg^2), variance (deg^2), mean peak (deg), mean settling time (s)
@@ -74,7 +78,26 @@ NOISE_RATE = 250.0
 GRID_RATE = 1000.0
 GYRO_NOISE = math.radians(GYRO_NOISE_DENSITY) * math.sqrt(NOISE_RATE / 2)
 TABLE_STRIDE = 10
-TMAX = 5e-4
+#: the photodiode channels of the board's chain in its order (the noise is drawn in it: the gyro's column
+#: comes after theirs in each trial's stream)
+CHANNELS = ("fwd", "aft", "right", "left")
+#: the D terms that read the board; the others' decks leave it out (nothing of it reaches their loop)
+BOARD_CONFIGS = ("ocelli", "ocelli_of")
+#: ngspice's largest step in the decks without the board: the linear loops' step
+GYRO_TMAX = 5e-4
+#: ... and in the decks with it. With the board, ngspice's own step control follows the photodiodes' and
+#: band-pass stages' response to each 4 ms kink of the piecewise-linear noise (0.4 ms steps and a third of
+#: them rejected, 22000 points per trial), a resolution of nodes that phi, twice integrated by the plant,
+#: does not need. The step is set here instead: a 1 ms ceiling (the trapezoidal rule's phase error on the
+#: loop's 18 rad/s mode, (w h)^2 / 12 per radian, is then 2.7e-5, a quarter of a per mille of the peak over
+#: the 9 s of a trial's decay) with ngspice's reltol at 1e-2, under which the truncation estimate no longer
+#: cuts below it (10000 points, about 1 % rejected). The circuit is linear but for the scene's table and
+#: the op-amps' limits, so Newton's second iterate still confirms its first to rounding. Measured against
+#: the old settings (0.5 ms, reltol 1e-3) on one noisy trial of each board configuration and the noise-free
+#: linear-scene run: phi moves by 1.3e-4 to 2.1e-4 of its peak, and stays within 1.4e-4 to 2.6e-4 of the
+#: second route's (0.9e-4 to 1.6e-4 before): a quarter of AGREE_TRIALS at most
+BOARD_TMAX = 1e-3
+BOARD_OPTIONS = ".options reltol=1e-2"
 
 
 @dataclass
@@ -106,9 +129,22 @@ def loop_setup(chain=None, viewpoint=None):
     of = damping.optic_flow_tf()
     setup.sensors = {"undamped": ct.ss([], [], [], [[0.0]]), "gyro": ct.ss(damping.gyro_tf()), "ocelli": oc,
                      "ocelli_of": ct.parallel(damping.FC * oc, (1 - damping.FC) * ct.ss(of))}
-    peak = np.max(np.abs(_pulse_response(python_loop(setup, "gyro"), 1.0)[1]))
-    setup.amplitude = math.radians(TABLE_4_1["gyro"]["Mp"]) / peak
+    setup.amplitude = gyro_amplitude()
     return setup
+
+
+def gyro_loop():
+    """d_i -> phi of the gyro-damped loop (python-control): what :func:`python_loop` gives for "gyro",
+    without a board."""
+    k = ct.parallel(ct.ss([], [], [], [[roll.K3 * roll.K1]]), roll.K3 * roll.K2 * ct.ss(damping.gyro_tf()))
+    return ct.feedback(plant(), k)
+
+
+def gyro_amplitude():
+    """The d_i pulse height (counts) at which the gyro loop's model peaks at table 4.1's Mp: the
+    calibration of every configuration's impulse, which reads no board."""
+    peak = np.max(np.abs(_pulse_response(gyro_loop(), 1.0)[1]))
+    return float(math.radians(TABLE_4_1["gyro"]["Mp"]) / peak)
 
 
 def plant():
@@ -179,37 +215,49 @@ def deck(setup, config, noise_file, amplitude=None, library=None, flicker_phase=
          linear_scene=False):
     """The closed loop's netlist for one trial; ``linear_scene`` replaces the scene's table by the line
     E_i(0) + g_i phi, g the describing gain at 3 deg the rate scale uses (the board's own check against its
-    equations)."""
+    equations). A configuration outside :data:`BOARD_CONFIGS` reads no board: its deck is the plant, its
+    sensor and the law alone (``setup`` may then be None; the pulse is :func:`gyro_amplitude`'s)."""
     lib = library if library is not None else committed_library()
-    amplitude = setup.amplitude if amplitude is None else amplitude
-    tab = setup.table
-    beta = tab.beta[::TABLE_STRIDE]
-    if linear_scene:
-        beta = np.array([tab.beta[0], tab.beta[-1]])
-    lines = [f"* the ocellar board in the roll loop: {config}", setup.chain.text, lib, damping.gyro_subckt(),
-             damping.optic_flow_subckt()]
-    for k, ch in enumerate(setup.chain.channels):
-        e = tab.irradiance[::TABLE_STRIDE, k]
+    board = config in BOARD_CONFIGS
+    if amplitude is None:
+        amplitude = setup.amplitude if setup is not None else gyro_amplitude()
+    channels = setup.chain.channels if setup is not None else CHANNELS
+    lines = [f"* the {'ocellar board in the ' if board else ''}roll loop: {config}"]
+    if board:
+        tab = setup.table
+        beta = tab.beta[::TABLE_STRIDE]
         if linear_scene:
-            e = scene_irradiance(setup)[k] + setup.gains[k] * beta
-        lines += [f"Ascene_{ch} %v(phi) %v(e_{ch}) scene_{ch}",
-                  f".model scene_{ch} pwl(x_array=[{' '.join(_num(b) for b in beta)}] "
-                  f"y_array=[{' '.join(_num(v) for v in e)}] input_domain=1e-4 fraction=TRUE)",
-                  f"Blight_{ch} light_{ch} 0 V=V(e_{ch})*(1+V(flick)+V(nl_{ch}))"]
-    ports = " ".join(f"nl_{ch} 0" for ch in setup.chain.channels) + " ngyro 0"
-    n = len(setup.chain.channels) + 1
-    depth = FLICKER_DEPTH if flicker else 0.0
-    # SIN's phase is in degrees; sin(2 pi f t + phase)
-    lines += [f"Vflick flick 0 SIN(0 {_num(depth)} {_num(FLICKER_HZ)} 0 0 {_num(math.degrees(flicker_phase))})",
-              f"Anoise %vd([{ports}]) noise_table",
+            beta = np.array([tab.beta[0], tab.beta[-1]])
+        lines += [setup.chain.text, lib]
+        if config == "ocelli_of":
+            lines.append(damping.optic_flow_subckt())
+        for k, ch in enumerate(channels):
+            e = tab.irradiance[::TABLE_STRIDE, k]
+            if linear_scene:
+                e = scene_irradiance(setup)[k] + setup.gains[k] * beta
+            lines += [f"Ascene_{ch} %v(phi) %v(e_{ch}) scene_{ch}",
+                      f".model scene_{ch} pwl(x_array=[{' '.join(_num(b) for b in beta)}] "
+                      f"y_array=[{' '.join(_num(v) for v in e)}] input_domain=1e-4 fraction=TRUE)",
+                      f"Blight_{ch} light_{ch} 0 V=V(e_{ch})*(1+V(flick)+V(nl_{ch}))"]
+        depth = FLICKER_DEPTH if flicker else 0.0
+        # SIN's phase is in degrees; sin(2 pi f t + phase)
+        lines.append(f"Vflick flick 0 SIN(0 {_num(depth)} {_num(FLICKER_HZ)} 0 0 "
+                     f"{_num(math.degrees(flicker_phase))})")
+    else:
+        lines += [lib, damping.gyro_subckt()]
+    ports = " ".join(f"nl_{ch} 0" for ch in channels) + " ngyro 0"
+    n = len(channels) + 1
+    lines += [f"Anoise %vd([{ports}]) noise_table",
               f'.model noise_table filesource (file="{noise_file}" amploffset=[{" ".join(["0"] * n)}] '
               f'amplscale=[{" ".join(["1"] * n)}] timeoffset=0 timescale=1 timerelative=false amplstep=false)',
-              "X1 u_tilde pdot p phi roll_plant",
-              "Xgy p gyro_raw gyro_rate",
-              "Bgyro d_gyro 0 V=V(gyro_raw)+V(ngyro)",
-              "Xof p d_of optic_flow",
-              f"Eoc d_oc 0 {setup.chain.nodes['p_hat']} {setup.chain.nodes['vref']} {_num(1 / setup.scale)}",
-              f"Bd d 0 V={D_TERMS[config]}",
+              "X1 u_tilde pdot p phi roll_plant"]
+    if config == "gyro":
+        lines += ["Xgy p gyro_raw gyro_rate", "Bgyro d_gyro 0 V=V(gyro_raw)+V(ngyro)"]
+    if config == "ocelli_of":
+        lines.append("Xof p d_of optic_flow")
+    if board:
+        lines.append(f"Eoc d_oc 0 {setup.chain.nodes['p_hat']} {setup.chain.nodes['vref']} {_num(1 / setup.scale)}")
+    lines += [f"Bd d 0 V={D_TERMS[config]}",
               f"Bu u 0 V=-{_num(roll.K3)}*({_num(roll.K1)}*V(phi) + {_num(roll.K2)}*V(d))",
               "Vdi d_i 0 PWL(" + " ".join(f"{_num(a)} {_num(b)}" for a, b in _pulse_points(amplitude)) + ")",
               "Bsum u_tilde 0 V=V(u)+V(d_i)"]
@@ -240,11 +288,16 @@ def noise_file(work, seed, channels, quiet=False):
 
 
 def run_trial(setup, config, seed, quiet=False, amplitude=None, library=None, linear_scene=False):
-    """phi(t) (rad) on the 1 kHz grid of one trial."""
+    """phi(t) (rad) on the 1 kHz grid of one trial: the decks with the board at BOARD_TMAX under
+    BOARD_OPTIONS, the others at GYRO_TMAX (``setup`` may be None for those); only v(phi) is kept."""
+    board = config in BOARD_CONFIGS
+    channels = setup.chain.channels if setup is not None else CHANNELS
+    tmax, options = (BOARD_TMAX, BOARD_OPTIONS) if board else (GYRO_TMAX, "")
     with tempfile.TemporaryDirectory(prefix="bioflight-oloop-") as work:
-        path, phase = noise_file(work, seed, setup.chain.channels, quiet)
+        path, phase = noise_file(work, seed, channels, quiet)
         text = deck(setup, config, path, amplitude, library, phase, not quiet, linear_scene)
-        res = run_deck(text, [Analysis(f"tran 1m {T_END:g} 0 {TMAX:g}", ["v(phi)"])], name=f"oloop_{config}",
+        text += "\n.save v(phi)" + (f"\n{options}" if options else "")
+        res = run_deck(text, [Analysis(f"tran 1m {T_END:g} 0 {tmax:g}", ["v(phi)"])], name=f"oloop_{config}",
                        keep_dir=work)[0]
     tt, first = np.unique(np.real(res["time"]), return_index=True)
     grid = _times()
@@ -274,37 +327,93 @@ def _seed(config, k):
     return SEED + 100 * DAMPED.index(config) + k
 
 
-def ocellar_loop_study(setup=None, n_trials=N_TRIALS, workers=2, library=None, second=None):
+def _workers():
+    """bioflight's worker count (``BIOFLIGHT_WORKERS``, else the cores, at most 2)."""
+    from bioflight.analysis.report.pipeline import workers
+    return workers()
+
+
+@dataclass
+class GyroPart:
+    """The gyro-damped trials, which read no board (ch. 4.1.1's gyro D term): a caller may keep them
+    across edits of the board. ``channels`` is the photodiode order the noise was drawn in."""
+    channels: tuple
+    amplitude: float        # the d_i pulse (counts), :func:`gyro_amplitude`
+    trials: np.ndarray      # (n_trials, len(t)) phi in ngspice, rad
+    second: np.ndarray      # the same trials by :func:`second_route`
+    quiet: np.ndarray       # ngspice, noise-free
+    python: np.ndarray      # python-control's noise-free linear response
+
+
+def _gyro_jobs(n_trials):
+    return [("gyro", _seed("gyro", k), False, False) for k in range(n_trials)] + [("gyro", 0, True, False)]
+
+
+def _run_all(pool, setup, jobs, library):
+    return [pool.submit(run_trial, setup if c in BOARD_CONFIGS else None, c, seed, quiet, None, library, lin)
+            for c, seed, quiet, lin in jobs]
+
+
+def _gyro_rest(runs, n_trials, channels, second):
+    amplitude = gyro_amplitude()
+    seeds = [_seed("gyro", k) for k in range(n_trials)]
+    other = second(None, ["gyro"], [seeds], channels=channels)[0]
+    python = np.squeeze(_pulse_response(gyro_loop(), amplitude)[1])
+    return GyroPart(tuple(channels), amplitude, np.array(runs[:n_trials]), other, runs[n_trials], python)
+
+
+def gyro_part(n_trials=N_TRIALS, workers=None, library=None, channels=CHANNELS, second=None):
+    """The board-independent part of :func:`ocellar_loop_study`: the gyro trials in ngspice (``workers``
+    at a time) and by the second route, the noise-free run and python-control's response."""
+    second = second or second_route
+    with ThreadPoolExecutor(max_workers=workers or _workers()) as pool:
+        futures = _run_all(pool, None, _gyro_jobs(n_trials), library)
+        return _gyro_rest([f.result() for f in futures], n_trials, channels, second)
+
+
+def ocellar_loop_study(setup=None, n_trials=N_TRIALS, workers=None, library=None, second=None, gyro=None):
     """The trials in ngspice (``workers`` at a time) and, meanwhile, the same trials by the second
-    route; ``second`` replaces that route (tests)."""
+    route; ``second`` replaces that route (tests: ``second(setup, config, seeds, channels=...)`` gives
+    the trials' rows). ``gyro``, a :class:`GyroPart` from :func:`gyro_part`, spares the trials that do
+    not read the board; without it they run here too. The result is the same either way, and whatever
+    the worker count: every trial has its own seed and the runs are gathered in their order."""
     setup = setup or loop_setup()
-    second = second or python_nonlinear_trial
+    second = second or second_route
+    channels = tuple(setup.chain.channels)
+    if gyro is not None and (gyro.channels != channels or len(gyro.trials) != n_trials
+                             or gyro.amplitude != setup.amplitude):
+        raise ValueError(f"ocellar_loop_study: the gyro part was drawn for {len(gyro.trials)} trials over channels "
+                         f"{gyro.channels}; this study has {n_trials} over {channels}")
+    board = [c for c in DAMPED if c in BOARD_CONFIGS]
+    jobs = [(c, _seed(c, k), False, False) for c in board for k in range(n_trials)]
+    jobs += [("ocelli", 0, True, True)]
     t = _times()
-    jobs = [(c, _seed(c, k), False, None, False) for c in DAMPED for k in range(n_trials)]
-    jobs += [("gyro", 0, True, None, False), ("ocelli", 0, True, None, True)]
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_trial, setup, c, seed, quiet, amp, library, lin)
-                   for c, seed, quiet, amp, lin in jobs]
-        other = {c: np.array([second(setup, c, _seed(c, k), rate=SECOND_RATE) for k in range(n_trials)])
-                 for c in DAMPED}
+    with ThreadPoolExecutor(max_workers=workers or _workers()) as pool:
+        futures = _run_all(pool, setup, jobs + ([] if gyro is not None else _gyro_jobs(n_trials)), library)
+        other = dict(zip(board, second(setup, board, [[_seed(c, k) for k in range(n_trials)] for c in board],
+                                       channels=channels)))
         runs = [f.result() for f in futures]
-    trials = {c: np.array(runs[i * n_trials:(i + 1) * n_trials]) for i, c in enumerate(DAMPED)}
-    quiet = {"gyro": runs[-2], "ocelli_linear": runs[-1]}
-    quiet_python = {"gyro": python_trial(setup, "gyro", 0, quiet=True),
-                    "ocelli_linear": python_trial(setup, "ocelli", 0, quiet=True)}
-    python = {c: python_trial(setup, c, 0, quiet=True) for c in DAMPED}
+    if gyro is None:
+        gyro = _gyro_rest(runs[len(jobs):], n_trials, channels, second)
+    trials = {"gyro": gyro.trials, **{c: np.array(runs[i * n_trials:(i + 1) * n_trials]) for i, c in enumerate(board)}}
+    other = {"gyro": gyro.second, **other}
+    python = {"gyro": gyro.python, **{c: python_trial(setup, c, 0, quiet=True) for c in board}}
+    quiet = {"gyro": gyro.quiet, "ocelli_linear": runs[len(jobs) - 1]}
+    quiet_python = {"gyro": python["gyro"], "ocelli_linear": python["ocelli"]}
     char = roll.characteristic_polynomial(roll.K1, 0.0, roll.K3)
-    return OcellarLoopStudy(setup, t, trials, other, quiet, quiet_python,
-                            canonical_poles(ct.poles(python_loop(setup, "undamped"))), roll.routh_sign_changes(char),
-                            python,
+    return OcellarLoopStudy(setup, t, {c: trials[c] for c in DAMPED}, {c: other[c] for c in DAMPED}, quiet,
+                            quiet_python, canonical_poles(ct.poles(python_loop(setup, "undamped"))),
+                            roll.routh_sign_changes(char), {c: python[c] for c in DAMPED},
                             gyro_delay_matching_ocelli(setup), optic_flow_dependence(setup))
 
 
 #: the second route's hold rate (its agreement with ngspice is the same at 2 and 10 kHz)
 SECOND_RATE = 2000.0
 #: ngspice against the linear loops, noise-free: the trapezoidal rule's phase error on the lightly damped
-#: 18 rad/s mode is (w h)^3 / 12 per step, w t (w h)^2 / 12 after t; at the largest step h = TMAX over the
-#: 9 s window that is 1.1e-3 rad, about as much of the peak (ngspice's error control takes smaller steps)
+#: 18 rad/s mode is (w h)^3 / 12 per step, w t (w h)^2 / 12 after t, on an amplitude that decays as
+#: exp(-zeta w t) from at most the peak: at most (w h)^2 / (12 zeta e) of the peak. With the committed
+#: board's values that is 2.6e-5 for the gyro loop (zeta 0.098) at h = GYRO_TMAX, 2.6e-4 and 4.3e-4 for the
+#: ocelli and ocelli-optic-flow loops (zeta 0.040, 0.024) at h = BOARD_TMAX
 AGREE_QUIET = 1e-3
 #: ngspice against the second route, trial by trial (the same budget; the route's hold adds less)
 AGREE_TRIALS = 1e-3
@@ -337,8 +446,8 @@ def _rank(values):
 def ocellar_loop_checks(st):
     stage = "flight: ocelli in the loop"
     out = []
-    for key, what in (("gyro", "the gyro-damped loop, noise-free: ngspice (the board's netlist in the deck, unused) "
-                                "against python-control"),
+    for key, what in (("gyro", "the gyro-damped loop, noise-free: ngspice (a deck without the board, which this loop "
+                                "does not read) against python-control"),
                       ("ocelli_linear", "the ocelli-damped loop, noise-free, with the scene's line at its 3 deg "
                                         "describing gain: the board's exported netlist in ngspice against its "
                                         "equations ((3.3), (3.5), the TSL14S pole) in python-control")):
@@ -435,10 +544,13 @@ def _noise_path(setup, config):
     return per, weight
 
 
-def python_trial(setup, config, seed, quiet=False, amplitude=None, rate=10000.0):
+def python_trial(setup, config, seed, quiet=False, amplitude=None, rate=None):
     """phi(t) (rad) on the 1 kHz grid of the python linear model with the trial's own noise (the same
-    draws as :func:`run_trial`), the noise paths simulated at ``rate``."""
+    draws as :func:`run_trial`), the noise paths simulated at ``rate`` (10 kHz). Without noise the only
+    input is the pulse, whose corners lie on the 1 kHz grid: python-control's hold, linear between
+    samples, is then exact on that grid, which is the default rate."""
     amplitude = setup.amplitude if amplitude is None else amplitude
+    rate = rate or (GRID_RATE if quiet else 10000.0)
     fine = _times(rate)
     tn, cols, phase = noise_table(seed, setup.chain.channels, quiet)
     per, (w_oc, w_gy) = _noise_path(setup, config)
@@ -457,22 +569,25 @@ def python_trial(setup, config, seed, quiet=False, amplitude=None, rate=10000.0)
     return np.interp(_times(), fine, np.squeeze(phi))
 
 
+def _named(sys, inputs, outputs, name):
+    sys = ct.ss(sys)
+    return ct.ss(sys.A, sys.B, sys.C, sys.D, inputs=inputs, outputs=outputs, name=name)
+
+
 def _linear_part(setup, config):
     """Everything but the scene, as one python-control system: inputs the four irradiances (uW/cm^2),
     d_i and the gyro noise; output phi. The ocelli enter through each channel's TSL14S pole and band-pass
-    stage and the roll row, over the rate scale (about vref, which the model's small-signal form drops)."""
-    chans = list(setup.chain.channels)
-    g = ct.ss(roll.actuator())
-    blocks = [ct.ss(g.A, g.B, g.C, g.D, inputs="u_tilde", outputs="pdot", name="G_A"),
+    stage and the roll row, over the rate scale (about vref, which the model's small-signal form drops).
+    A configuration outside :data:`BOARD_CONFIGS` has no irradiance inputs (``setup`` may be None)."""
+    chans = list(setup.chain.channels) if config in BOARD_CONFIGS else []
+    blocks = [_named(roll.actuator(), "u_tilde", "pdot", "G_A"),
               ct.ss([[0.0, 0.0], [1.0, 0.0]], [[1.0], [0.0]], np.eye(2), np.zeros((2, 1)), inputs="pdot",
-                    outputs=["p", "phi"], name="G_P")]
-    gy = ct.ss(damping.gyro_rate_tf())
-    blocks.append(ct.ss(gy.A, gy.B, gy.C, gy.D, inputs="p", outputs="gyro_raw", name="gyro"))
-    of = ct.ss(damping.optic_flow_rate_tf())
-    blocks.append(ct.ss(of.A, of.B, of.C, of.D, inputs="p", outputs="d_of", name="of"))
+                    outputs=["p", "phi"], name="G_P"),
+              _named(damping.gyro_rate_tf(), "p", "gyro_raw", "gyro"),
+              _named(damping.optic_flow_rate_tf(), "p", "d_of", "of")]
     for i, ch in enumerate(chans):
-        sysc = damping.ocelli_channel(setup.prediction, i) * (1.0 / setup.scale)
-        blocks.append(ct.ss(sysc.A, sysc.B, sysc.C, sysc.D, inputs=f"E_{ch}", outputs=f"oc_{ch}", name=f"oc_{ch}"))
+        blocks.append(_named(damping.ocelli_channel(setup.prediction, i) * (1.0 / setup.scale), f"E_{ch}",
+                             f"oc_{ch}", f"oc_{ch}"))
     w_oc, w_of, w_gy = {"undamped": (0, 0, 0), "gyro": (0, 0, 1), "ocelli": (1, 0, 0),
                         "ocelli_of": (damping.FC, 1 - damping.FC, 0)}[config]
     names = [f"oc_{ch}" for ch in chans] + ["d_of", "gyro_raw", "n_gyro"]
@@ -486,67 +601,122 @@ def _linear_part(setup, config):
                            check_unused=False)
 
 
-def python_nonlinear_trial(setup, config, seed, quiet=False, amplitude=None, rate=10000.0, linear_scene=False):
-    """A second route to one trial with the scene's table in it: the linear part discretised exactly for
+class _Scene:
+    """The strided scene table ngspice reads, looked up for many rolls at once exactly as
+    ``numpy.interp`` does (linear between poses, held at the ends), or its line at the describing gain."""
+
+    def __init__(self, setup, linear):
+        tab, chans = setup.table, len(setup.chain.channels)
+        self.beta = tab.beta[::TABLE_STRIDE]
+        self.e = tab.irradiance[::TABLE_STRIDE, :chans]
+        self.slope = np.diff(self.e, axis=0) / np.diff(self.beta)[:, None]
+        self.e0, self.gains, self.linear = scene_irradiance(setup), setup.gains[:chans], linear
+
+    def __call__(self, y):
+        if self.linear:
+            return self.e0 + self.gains * y[..., None]
+        yc = np.clip(y, self.beta[0], self.beta[-1])
+        j = np.clip(np.searchsorted(self.beta, yc, side="right") - 1, 0, len(self.beta) - 2)
+        return self.slope[j] * (yc - self.beta[j])[..., None] + self.e[j]
+
+
+def second_route(setup, configs, seeds, quiet=False, amplitude=None, rate=SECOND_RATE, linear_scene=False,
+                 channels=None):
+    """A second route to the trials with the scene's table in them: the linear part discretised exactly for
     inputs linear between samples (first-order hold at ``rate``, as ngspice's PWL and file sources are),
     and the scene evaluated at each sample on that sample's phi (the same strided table ngspice reads,
     linear between poses; the hold's small feedthrough makes phi depend on the sample's own input, so
-    each sample is solved by two fixed-point passes). phi (rad) on the 1 kHz grid."""
-    amplitude = setup.amplitude if amplitude is None else amplitude
-    sysd = ct.c2d(_linear_part(setup, config), 1.0 / rate, "foh")
-    a, b, c, d = sysd.A, sysd.B, sysd.C[0], sysd.D[0]
+    each sample is solved by two fixed-point passes). ``configs`` (their linear parts of one size) each
+    with its list of ``seeds`` run side by side, every trial on its own draws; a list of (len(seeds), 1 kHz
+    grid) arrays of phi (rad). The configurations outside :data:`BOARD_CONFIGS` read no scene (``setup``
+    may be None; ``channels`` then orders the noise draws)."""
+    board = configs[0] in BOARD_CONFIGS
+    if any((c in BOARD_CONFIGS) != board for c in configs) or len({len(s) for s in seeds}) != 1:
+        raise ValueError("second_route: the configurations run side by side must all read the board or none, "
+                         "with as many seeds each")
+    channels = tuple(setup.chain.channels) if setup is not None else tuple(channels or CHANNELS)
+    if amplitude is None:
+        amplitude = setup.amplitude if setup is not None else gyro_amplitude()
+    sysd = [ct.c2d(_linear_part(setup, c), 1.0 / rate, "foh") for c in configs]
+    a = np.stack([np.asarray(s.A) for s in sysd])
+    b = np.stack([np.asarray(s.B) for s in sysd])
+    c = np.stack([np.asarray(s.C)[0] for s in sysd])
+    d = np.stack([np.asarray(s.D)[0] for s in sysd])
     fine = _times(rate)
-    tn, cols, phase = noise_table(seed, setup.chain.channels, quiet)
-    nl = np.column_stack([np.interp(fine, tn, cols[:, i]) for i in range(cols.shape[1])])
-    flick = (0.0 if quiet else FLICKER_DEPTH) * np.sin(2 * math.pi * FLICKER_HZ * fine + phase)
+    n_cfg, n_seed, n_x, n_u = len(configs), len(seeds[0]), a.shape[1], b.shape[2]
+    ne = n_u - 2                                    # irradiance inputs (none without the board)
+    # per trial, per sample: the irradiances' factor (1 + flicker + luminance noise), d_i and the gyro noise
+    factor = np.ones((n_cfg, n_seed, len(fine), ne))
+    rest = np.zeros((n_cfg, n_seed, len(fine), 2))
     pts = _pulse_points(amplitude)
-    d_i = np.interp(fine, [p[0] for p in pts], [p[1] for p in pts], right=0.0)
-    tab = setup.table
-    beta = tab.beta[::TABLE_STRIDE]
-    chans = len(setup.chain.channels)
-    e_tab = tab.irradiance[::TABLE_STRIDE, :chans]
-    e0 = scene_irradiance(setup)
+    rest[..., 0] = np.interp(fine, [p[0] for p in pts], [p[1] for p in pts], right=0.0)
+    for i, row in enumerate(seeds):
+        for j, seed in enumerate(row):
+            tn, cols, phase = noise_table(seed, channels, quiet)
+            flick = (0.0 if quiet else FLICKER_DEPTH) * np.sin(2 * math.pi * FLICKER_HZ * fine + phase)
+            for k in range(ne):
+                factor[i, j, :, k] = 1.0 + flick + np.interp(fine, tn, cols[:, k])
+            rest[i, j, :, 1] = np.interp(fine, tn, cols[:, -1])
+    scene = _Scene(setup, linear_scene) if ne else None
+    u = np.empty((n_cfg, n_seed, n_u))
 
     def inputs(k, y):
-        e = e0 + setup.gains[:chans] * y if linear_scene else np.array([np.interp(y, beta, e_tab[:, i])
-                                                                            for i in range(chans)])
-        return np.concatenate([e * (1.0 + flick[k] + nl[k, :chans]), [d_i[k], nl[k, -1]]])
+        if ne:
+            u[..., :ne] = scene(y) * factor[:, :, k]
+        u[..., ne:] = rest[:, :, k]
+        return u
+
+    def out(x, u):
+        return np.einsum("csx,cx->cs", x, c), np.einsum("csu,cu->cs", u, d)
     # the operating point of the inputs at t = 0 held, as ngspice's .op before its transient
-    u = np.concatenate([e0, [0.0, 0.0]])
+    if ne:
+        u[..., :ne] = scene.e0
+    u[..., ne:] = 0.0
+    lhs = np.eye(n_x) - a
     for _ in range(4):
-        x = np.linalg.solve(np.eye(a.shape[0]) - a, b @ u)
-        u = inputs(0, float(c @ x) + float(d @ u))
-    phi = np.empty(len(fine))
+        x = np.linalg.solve(lhs[:, None], np.einsum("cxu,csu->csx", b, u)[..., None])[..., 0]
+        free, fed = out(x, u)
+        inputs(0, free + fed)
+    at, bt = np.swapaxes(a, 1, 2), np.swapaxes(b, 1, 2)
+    phi = np.empty((n_cfg, n_seed, len(fine)))
     for k in range(len(fine)):
-        free = float(c @ x)
-        y = free + float(d @ u)
+        free, fed = out(x, u)
+        y = free + fed
         for _ in range(2):
-            u = inputs(k, y)
-            y = free + float(d @ u)
-        phi[k] = y
-        x = a @ x + b @ u
-    return np.interp(_times(), fine, phi)
+            inputs(k, y)
+            y = free + np.einsum("csu,cu->cs", u, d)
+        phi[:, :, k] = y
+        x = x @ at + u @ bt
+    grid = _times()
+    return [np.array([np.interp(grid, fine, row) for row in phi[i]]) for i in range(n_cfg)]
 
 
-def gyro_delay_matching_ocelli(setup, lo=0.0, hi=0.02, steps=30):
+def python_nonlinear_trial(setup, config, seed, quiet=False, amplitude=None, rate=10000.0, linear_scene=False):
+    """One trial by :func:`second_route`: phi (rad) on the 1 kHz grid."""
+    return second_route(setup, [config], [[seed]], quiet, amplitude, rate, linear_scene)[0][0]
+
+
+def gyro_delay_matching_ocelli(setup, lo=0.0, hi=0.02, xtol=1e-12):
     """The gyro's read delay (s) at which the gyro loop's peak equals the ocelli loop's (python-control,
-    noise-free): how much older a gyro sample must be for the table's ordering ocelli < gyro to hold."""
+    noise-free): how much older a gyro sample must be for the table's ordering ocelli < gyro to hold
+    (Brent's method on the peak's difference, which grows with the delay, to ``xtol``)."""
     import dataclasses
 
     from bioflight.models.gyro import MPU6000_DLPF3
     t = _times()
     target = float(np.max(np.abs(_pulse_response(python_loop(setup, "ocelli"), setup.amplitude, t)[1])))
 
-    def peak(delay):
+    def excess(delay):
         gyro = dataclasses.replace(MPU6000_DLPF3, read_delay_s=delay)
         other = dataclasses.replace(setup, sensors={**setup.sensors, "gyro": ct.ss(damping.gyro_tf(gyro))})
-        return float(np.max(np.abs(_pulse_response(python_loop(other, "gyro"), setup.amplitude, t)[1])))
-    if peak(hi) < target:
+        return float(np.max(np.abs(_pulse_response(python_loop(other, "gyro"), setup.amplitude, t)[1]))) - target
+    high = excess(hi)
+    if high < 0:
         return float("nan")
-    for _ in range(steps):
-        mid = (lo + hi) / 2
-        lo, hi = (mid, hi) if peak(mid) < target else (lo, mid)
-    return (lo + hi) / 2
+    low = excess(lo)
+    if low >= 0:
+        return float(lo)
+    return float(brentq(excess, lo, hi, xtol=xtol))
 
 
 #: the optic-flow model's assumed lag at OF_LAG_OMEGA, swept for the report
