@@ -111,3 +111,26 @@ def test_a_bad_worker_count_is_one_line(monkeypatch):
         pipeline.workers()
     monkeypatch.setenv("BIOFLIGHT_WORKERS", "1")
     assert pipeline.workers() == 1
+
+
+def test_state_space_systems_survive_the_trip_to_a_worker_and_the_cache():
+    """python-control's StateSpace holds lambdas; the registered reducer rebuilds it (and an
+    interconnection of them) from its matrices and labels: same labels, same frequency response."""
+    import pickle
+
+    import control as ct
+    import numpy as np
+
+    plant = ct.ss([[0.0, 1.0], [-2.0, -3.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]], name="plant",
+                  inputs="u", outputs="y")
+    law = ct.ss([], [], [], [[4.0]], name="law", inputs="e", outputs="u")
+    error = ct.summing_junction(inputs=["r", "-y"], output="e")
+    closed = ct.interconnect([plant, law, error], inputs="r", outputs="y")
+    assert isinstance(closed, ct.statesp.LinearICSystem)
+    w = np.logspace(-1, 2, 7)
+    for system in (plant, closed):
+        back = pickle.loads(pickle.dumps(system))
+        assert (back.input_labels, back.output_labels, back.state_labels) == \
+            (system.input_labels, system.output_labels, system.state_labels)
+        assert back.dt == system.dt
+        np.testing.assert_allclose(back(1j * w), system(1j * w), rtol=1e-12)

@@ -15,6 +15,7 @@ import pickle
 import tempfile
 from pathlib import Path
 
+from bioflight.analysis.tools import pickling as _pickling  # noqa: F401  (registers StateSpace)
 from bioflight.analysis.tools.paths import BUILD_DIR, ROOT
 
 __all__ = ["digest", "cache_path", "load", "store", "cached", "cached_file", "store_file", "source_closure",
