@@ -155,6 +155,27 @@ def test_one_sample_step_is_within_its_trapezoidal_warp(viewpoint, chain):
     assert abs(x[h] / x[h / 2] - 1) < (w * h) ** 2 / 12
 
 
+def test_pieces_of_a_stepped_sine_follow_the_one_sample_run(viewpoint, chain):
+    """A slow sine runs as a piece of its own from its first sample's operating point, its
+    table thinned to every few samples (sensor_loop.pieces): in each fit window its p_hat
+    phasor follows the one-transient run at one sample per step within 1e-3, a fifth of the
+    fidelity tolerance (the warp and interpolation of w h <= 0.05 are 2e-4 each, the rest is
+    the ray bundle's ripple aliased by the thinning)."""
+    seq = mo.stepped_sines(math.radians(3), [5.0, 50.0])
+    t, e, _ = sl.prepare_inputs(seq, seq.duration, viewpoint, chain.channels)
+    cut = sl.pieces(seq, t.size, 1000.0)
+    assert [p.stride for p in cut] == [sl.stride_for(5.0, 1000.0), 1] and cut[0].stride > 1
+    assert cut[0].first == 0 and cut[-1].stop == t.size and all(a.stop == b.first for a, b in zip(cut, cut[1:]))
+    pieced = sl.join_pieces([sl.piece_transient(chain, t, e, p) for p in cut])
+    whole = sl.spice_transient(chain, t, e)
+    assert pieced["p_hat"].shape == whole["p_hat"].shape == t.shape
+    for sg in seq.segments:
+        m = (t >= sg.start + sg.fit_from - 1e-9) & (t < sg.stop - 1e-9)
+        w = sg.motion.waveform.omega
+        x = [chz.phasor(t[m] - sg.start, r["p_hat"][m], w) for r in (pieced, whole)]
+        assert abs(x[0] / x[1] - 1) < 1e-3, w
+
+
 def test_preferred_axes_with_few_azimuths(viewpoint, chain):
     azimuths = np.radians(np.arange(0, 180, 30))
     seq = mo.azimuth_sweep(math.radians(5), 20.0, azimuths)

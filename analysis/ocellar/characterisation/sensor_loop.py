@@ -30,10 +30,15 @@ The chain of ch. 3.2 with the stepper motor replaced by a motion profile
    wrong type".) The operating point is solved with the
    file's first row (the file source's value at t = 0), so the circuit starts in
    the steady state of the initial irradiance. ``tran`` steps one sample at a time
-   (:data:`STEP_OPTIONS`, see there for why and for the error of that step).
+   (:data:`STEP_OPTIONS`, see there for why and for the error of that step); the slow
+   sines of a stepped-sine sequence run as pieces of their own that step, and read the
+   table, every few samples (:func:`pieces`).
 4. **Outputs.** v(p_hat) - v(vref) and v(q_hat) - v(vref) are resampled by a cubic
    spline onto the uniform sample grid, beside the true body rates and the gyro
    model's output.
+
+Steps 1 and 2 live in ``viewpoint`` (their renders are cached on that module's text, so
+an edit here keeps them); its names are re-exported here.
 """
 
 from __future__ import annotations
@@ -48,22 +53,24 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from bioflight.analysis.ocellar.chain import LIGHT_NODES, stage_chain4
-from bioflight.analysis.ocellar.conditions import DEFAULT as CONDITIONS
-from bioflight.analysis.tools import cache
+from bioflight.analysis.ocellar.characterisation.viewpoint import (
+    CHANNEL_DIRECTIONS,
+    RENDER_SOURCES,
+    TABLE_STEP,
+    AxisTable,
+    Viewpoint,
+    motion_irradiance,
+    open_position,
+    open_viewpoint,
+)
 from bioflight.analysis.tools.ngspice import Analysis, run_deck, vector
-from bioflight.analysis.tools.paths import ROOT
-from bioflight.models import scene as sc
 from bioflight.models.gyro import MPU6000_DLPF3
-from bioflight.models.motion import axis_rotation
 
-__all__ = ["CHANNEL_DIRECTIONS", "STEP_OPTIONS", "Viewpoint", "AxisTable", "open_position", "open_viewpoint",
-           "motion_irradiance", "spice_transient", "LoopResult", "prepare_inputs", "finish_loop",
+__all__ = ["CHANNEL_DIRECTIONS", "TABLE_STEP", "RENDER_SOURCES", "STEP_OPTIONS", "Viewpoint", "AxisTable",
+           "open_position", "open_viewpoint", "motion_irradiance", "spice_transient", "Piece", "stride_for",
+           "pieces", "piece_transient", "join_pieces", "LoopResult", "prepare_inputs", "finish_loop",
            "run_loop", "uniform_times"]
 
-#: Body-axis pointing direction of each photodiode role (x forward, y right, z down).
-CHANNEL_DIRECTIONS = {"fwd": (1.0, 0.0, 0.0), "aft": (-1.0, 0.0, 0.0), "right": (0.0, 1.0, 0.0),
-                      "left": (0.0, -1.0, 0.0), "median": (1.0, 0.0, 0.0)}
-TABLE_STEP = math.radians(0.05)
 #: The transient's step control. ngspice's truncation-error estimate (on the capacitor
 #: charges) reads every slope break of the linearly interpolated 1 kHz irradiance as
 #: curvature: with it the step fell to 0.2-0.4 ms and a quarter of the steps were rejected,
@@ -83,212 +90,28 @@ def uniform_times(duration, fs):
     return np.arange(n) / fs
 
 
-def _heading_matrix(heading):
-    return sc.rotation_matrix(0.0, 0.0, heading)
-
-
-def open_position(scene, altitude=3.0, radius=45.0, step=0.5):
-    """The grid point within ``radius`` of the origin farthest from every box footprint.
-
-    Returns (position NED with z = -altitude, clearance in metres).
-    """
-    g = np.arange(-radius, radius + 1e-9, step)
-    x, y = np.meshgrid(g, g)
-    pts = np.column_stack([x.ravel(), y.ravel()])
-    pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= radius]
-    if scene.n_boxes == 0:
-        return np.array([0.0, 0.0, -altitude]), math.inf
-    lo, hi = scene.box_min[:, :2], scene.box_max[:, :2]
-    gap = np.maximum(np.maximum(lo[None] - pts[:, None], pts[:, None] - hi[None]), 0.0)
-    clearance = np.linalg.norm(gap, axis=2).min(axis=1)
-    best = int(np.argmax(clearance))
-    return np.array([pts[best, 0], pts[best, 1], -altitude]), float(clearance[best])
-
-
-@dataclass
-class AxisTable:
-    """Irradiance of each channel against the angle beta about one horizontal axis.
-
-    Attributes
-    ----------
-    azimuth : float
-        Axis azimuth (rad), in [0, pi).
-    beta : numpy.ndarray
-        Increasing, uniform angle grid (rad).
-    irradiance : numpy.ndarray, shape (len(beta), n_channels)
-        uW/cm^2.
-    channels : tuple of str
-    """
-    azimuth: float
-    beta: np.ndarray
-    irradiance: np.ndarray
-    channels: tuple
-
-    @property
-    def beta_max(self):
-        """Largest |beta| the table covers."""
-        return float(min(-self.beta[0], self.beta[-1]))
-
-    def __call__(self, beta, sign=1.0):
-        """Irradiance (K, n_channels) at angles ``sign * beta`` (linear interpolation)."""
-        b = sign * np.asarray(beta, dtype=float)
-        if np.any(np.abs(b) > self.beta_max + 1e-12):
-            raise ValueError(f"angle {np.degrees(np.max(np.abs(b))):.2f} deg outside the table "
-                             f"(+-{np.degrees(self.beta_max):.2f} deg)")
-        return np.column_stack([np.interp(b, self.beta, self.irradiance[:, k])
-                                for k in range(self.irradiance.shape[1])])
-
-    def describing_gain(self, amplitude, n=4096):
-        """First-harmonic gain of each channel for beta = A sin(u) (uW/cm^2 per rad).
-
-        b1 / A with b1 = (1/pi) integral of E(A sin u) sin u du: what a sine of
-        amplitude A puts into the fundamental of the irradiance, per radian.
-        """
-        u = (np.arange(n) + 0.5) * (2 * math.pi / n)
-        e = self(amplitude * np.sin(u))
-        return 2.0 * np.mean(e * np.sin(u)[:, None], axis=0) / amplitude
-
-
-@dataclass
-class Viewpoint:
-    """A sensor pose in a scene: position, heading, ray bundle and irradiance scale."""
-    scene: sc.Scene
-    position: np.ndarray
-    heading: float = 0.0
-    bundle: sc.RayBundle = field(default_factory=lambda: sc.ray_bundle(4096))
-    e_full: float = CONDITIONS.e_full
-    seed: int | None = None
-    clearance: float = math.nan
-    tables: dict = field(default_factory=dict)
-    render_seconds: float = 0.0
-    cache_key: str | None = None
-    cached_tables: int = 0
-
-    def describe(self):
-        """One line for the report."""
-        x, y, z = self.position
-        return (f"make_scene({self.seed}), position ({x:.1f}, {y:.1f}) m at {-z:.1f} m altitude "
-                f"({self.clearance:.1f} m from the nearest building), heading {math.degrees(self.heading):.0f} deg, "
-                f"{self.bundle.n_rays} rays per photodiode, E = {self.e_full:g} uW/cm^2 x I")
-
-    def irradiance(self, body_rotations, channels):
-        """E (K, n) for body-to-level rotations (K, 3, 3), rendered pose by pose."""
-        rot = np.asarray(body_rotations, dtype=float).reshape(-1, 3, 3)
-        world = _heading_matrix(self.heading) @ rot
-        pos = np.broadcast_to(self.position, (rot.shape[0], 3))
-        dirs = np.array([CHANNEL_DIRECTIONS[c] for c in channels])
-        t0 = time.perf_counter()
-        lum = sc.render_luminances(self.scene, pos, world, dirs, self.bundle)
-        self.render_seconds += time.perf_counter() - t0
-        return self.e_full * lum
-
-    def table(self, azimuth, beta_max, channels, step=TABLE_STEP):
-        """The cached :class:`AxisTable` for ``azimuth`` (rendered if missing or too small).
-
-        Returns (table, sign): azimuths in [pi, 2 pi) use the table of azimuth - pi
-        with beta mirrored (sign = -1).
-        """
-        a = math.fmod(float(azimuth), 2 * math.pi)
-        a += 2 * math.pi if a < 0 else 0.0
-        sign = 1.0
-        if a >= math.pi - 1e-12:
-            a, sign = a - math.pi, -1.0
-        key = (round(a, 9), tuple(channels), round(step, 12))
-        have = self.tables.get(key)
-        if have is None or have.beta_max < beta_max:
-            n = int(math.ceil(beta_max / step)) + 2
-            beta = np.arange(-n, n + 1) * step
-
-            def render():
-                return AxisTable(a, beta, self.irradiance(axis_rotation(a, beta), channels), tuple(channels))
-
-            if self.cache_key is None:
-                have = render()
-            else:       # a render depends on the scene and the viewpoint only, never on the circuit
-                have, hit = cache.cached("axis-table", cache.digest(self.cache_key, key, n), render)
-                self.cached_tables += hit
-            self.tables[key] = have
-        return have, sign
-
-
-#: Source files an axis table depends on (its cache key includes their text).
-RENDER_SOURCES = [ROOT / "models" / "scene.py", ROOT / "models" / "motion.py", Path(__file__)]
-
-
-def open_viewpoint(seed=0, altitude=3.0, n_rays=4096, heading=0.0, e_full=None, **scene_kwargs):
-    """A :class:`Viewpoint` in the most open clearing of ``make_scene(seed)``.
-
-    Its axis tables are cached (``tools.cache``) on a digest of the scene's arguments,
-    the viewpoint, the rendering code and numpy's version."""
-    scene = sc.make_scene(seed, **scene_kwargs)
-    pos, clearance = open_position(scene, altitude)
-    e_full = CONDITIONS.e_full if e_full is None else e_full
-    key = cache.digest("viewpoint", seed, sorted(scene_kwargs.items()), altitude, n_rays, heading, e_full,
-                       *RENDER_SOURCES, np.__version__)
-    return Viewpoint(scene, pos, heading, sc.ray_bundle(n_rays), e_full, seed, clearance, cache_key=key)
-
-
-def _segments_of(motion):
-    """(start, stop, AxisMotion) pieces of an AxisMotion or a Sequence, else None."""
-    if hasattr(motion, "segments"):
-        return [(s.start, s.stop, s.motion) for s in motion.segments]
-    if hasattr(motion, "waveform") and hasattr(motion, "azimuth"):
-        return [(-math.inf, math.inf, motion)]
-    return None
-
-
-def motion_irradiance(viewpoint, motion, times, channels, method="table", step=TABLE_STEP):
-    """Irradiance (K, n) of each channel along ``motion`` at ``times``.
-
-    ``method="table"`` (single-axis motions and sequences of them) interpolates
-    :class:`AxisTable` renders; ``"direct"`` renders every sample.
-    """
-    times = np.asarray(times, dtype=float)
-    pieces = _segments_of(motion)
-    if method == "direct" or pieces is None:
-        return viewpoint.irradiance(motion.rotations(times), channels)
-    out = None
-    covered = np.zeros(times.shape, dtype=bool)
-    for start, stop, piece in pieces:
-        m = (times >= start) & (times < stop)
-        if not np.any(m):
-            continue
-        local = times[m] - (0.0 if math.isinf(start) else start)
-        beta = piece.angle(local)
-        table, sign = viewpoint.table(piece.azimuth, float(np.max(np.abs(beta))) + step, channels, step)
-        e = table(beta, sign)
-        if out is None:
-            out = np.empty((times.size, e.shape[1]))
-        out[m] = e
-        covered |= m
-    if out is None or not np.all(covered):
-        rest_table, _ = viewpoint.table(0.0, step, channels, step)
-        level = rest_table(np.zeros(1))[0]
-        if out is None:
-            out = np.empty((times.size, level.size))
-        out[~covered] = level
-    return out
-
-
-def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="sensor_loop", timeout=600):
+def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="sensor_loop", timeout=600,
+                    out_times=None):
     """Transient of ``chain`` with the light nodes driven by ``irradiance`` samples.
 
     Parameters
     ----------
     chain : Chain
     times : array_like, shape (K,)
-        Uniform sample times starting at 0 (s).
+        Sample times starting at 0 (s), uniform but for a shorter last interval.
     irradiance : array_like, shape (K, n_channels)
         uW/cm^2, columns in ``chain.channels`` order.
     extra_nodes : sequence of str
         Chain node roles (``'pd_right'``, ``'bp_left'``...) to return as well.
     tmax : float, optional
         The internal time step (default one sample; :data:`STEP_OPTIONS`).
+    out_times : array_like, optional
+        Where the outputs are resampled (default ``times``).
 
     Returns
     -------
     dict
-        'p_hat', 'q_hat' (V about vref) and each extra node (V, absolute) on ``times``;
+        'p_hat', 'q_hat' (V about vref) and each extra node (V, absolute) on ``out_times``;
         'extremes': {role: (min, max)} over ngspice's own time points; 'seconds'.
     """
     times = np.asarray(times, dtype=float)
@@ -321,7 +144,8 @@ def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="s
     t_sim, first = np.unique(t_sim, return_index=True)
     raw = {r: np.asarray(vector(run, v)).real[first] for r, v in zip(roles, vectors)}
     out = {"extremes": {r: (float(np.min(x)), float(np.max(x))) for r, x in raw.items()}}
-    resampled = {r: CubicSpline(t_sim, x)(times) for r, x in raw.items()}
+    grid = times if out_times is None else np.asarray(out_times, dtype=float)
+    resampled = {r: CubicSpline(t_sim, x)(grid) for r, x in raw.items()}
     out["p_hat"] = resampled["p_hat"] - resampled["vref"]
     out["q_hat"] = resampled["q_hat"] - resampled["vref"]
     for r in roles[3:]:
@@ -329,6 +153,86 @@ def spice_transient(chain, times, irradiance, extra_nodes=(), tmax=None, name="s
     out["vref"] = resampled["vref"]
     out["seconds"] = time.perf_counter() - t0
     out["points"] = int(t_sim.size)
+    return out
+
+
+#: A slow piece of a stepped-sine sequence steps (and reads its table) every ``stride``
+#: samples, chosen so that w h <= WARP_WH for the fastest sine of the piece: its
+#: trapezoidal warp (w h)^2 / 12 and the extra interpolation loss of the thinned table,
+#: about as much, stay below 2.1e-4 each (one sample at 125 rad/s: 1.3e-3).
+WARP_WH = 0.05
+#: ... and at most this many samples: the ray bundle's ripple that thinning aliases moved
+#: the fitted p_hat of 1-3 deg sines at 2.4-6 rad/s by up to 5e-4 at 8 samples per step,
+#: by at most 1.1e-4 at 4.
+MAX_STRIDE = 4
+
+
+@dataclass(frozen=True)
+class Piece:
+    """Samples ``first`` .. ``stop - 1`` of a run, simulated as one transient that steps
+    ``stride`` samples (see :func:`pieces`)."""
+    first: int
+    stop: int
+    stride: int
+
+
+def stride_for(omega, fs):
+    """Samples per step for a sine of ``omega`` rad/s: w h <= WARP_WH, at most MAX_STRIDE."""
+    return int(max(1, min(MAX_STRIDE, math.floor(WARP_WH * fs / omega + 1e-9))))
+
+
+def pieces(motion, n, fs):
+    """How the ``n`` samples of a run are simulated: a list of :class:`Piece`.
+
+    A stepped-sine :class:`~bioflight.models.motion.Sequence` is cut at the segment starts
+    where the stride (:func:`stride_for` of the segment's frequency) changes, and each
+    piece starts from the operating point of its first sample. That is the segments' own
+    design (``motion.sine_segment``): each starts at beta = 0 and settles for at least
+    0.1 s, ten of the circuit's slowest time constants (1/wL, about 10 ms; the reference
+    divider does not see the signal), before its fit window, so what came before is
+    forgotten either way. A slow sine's table is thinned to every ``stride``-th sample:
+    the signal is a few harmonics of w, and what the thinning leaves out is the ripple of
+    the finite ray bundle crossing edges, which a real photodiode would not make.
+    Anything else (the chirp) is one piece at one sample per step.
+    """
+    segs = getattr(motion, "segments", None)
+    if not segs or not all(hasattr(getattr(sg.motion, "waveform", None), "omega") for sg in segs):
+        return [Piece(0, n, 1)]
+    cuts = []
+    for sg in sorted(segs, key=lambda sg: sg.start):
+        first = min(n, max(0, math.ceil(sg.start * fs - 1e-9)))
+        stride = stride_for(sg.motion.waveform.omega, fs)
+        if not cuts:
+            cuts.append([0, stride])
+        elif stride != cuts[-1][1] and first > cuts[-1][0]:
+            cuts.append([first, stride])
+    bounds = [c[0] for c in cuts] + [n]
+    return [Piece(a, b, c[1]) for a, b, c in zip(bounds[:-1], bounds[1:], cuts) if b > a]
+
+
+def piece_transient(chain, times, irradiance, piece, extra_nodes=(), name="sensor_loop"):
+    """:func:`spice_transient` of one :class:`Piece`, on its own clock from 0, the table
+    thinned to every ``stride``-th sample (and the piece's last), the outputs on the
+    piece's full sample grid."""
+    t = np.asarray(times, dtype=float)[piece.first:piece.stop]
+    e = np.asarray(irradiance, dtype=float)[piece.first:piece.stop]
+    rows = np.arange(0, t.size, piece.stride)
+    if rows[-1] != t.size - 1:
+        rows = np.append(rows, t.size - 1)
+    local = t - t[0]
+    dt = float(times[1] - times[0])
+    return spice_transient(chain, local[rows], e[rows], extra_nodes, piece.stride * dt, name, out_times=local)
+
+
+def join_pieces(parts):
+    """One :func:`spice_transient` answer from the answers of consecutive pieces."""
+    if len(parts) == 1:
+        return parts[0]
+    out = {k: np.concatenate([p[k] for p in parts]) for k, v in parts[0].items() if isinstance(v, np.ndarray)}
+    out["extremes"] = {r: (min(p["extremes"][r][0] for p in parts), max(p["extremes"][r][1] for p in parts))
+                       for r in parts[0]["extremes"]}
+    out["seconds"] = sum(p["seconds"] for p in parts)
+    out["points"] = sum(p["points"] for p in parts)
     return out
 
 
@@ -404,6 +308,8 @@ def run_loop(motion, duration, chain=None, viewpoint=None, fs=1000.0, gyro=None,
         Rendering (see module docstring).
     extra_nodes : sequence of str
         Chain node roles to keep (``'pd_right'``, ``'bp_right'``).
+    tmax : float, optional
+        One transient at this step; default the :func:`pieces` of ``motion``.
 
     Returns
     -------
@@ -413,5 +319,9 @@ def run_loop(motion, duration, chain=None, viewpoint=None, fs=1000.0, gyro=None,
     viewpoint = open_viewpoint() if viewpoint is None else viewpoint
     gyro = MPU6000_DLPF3 if gyro is None else gyro
     t, e, rs = prepare_inputs(motion, duration, viewpoint, chain.channels, fs, method)
-    spice = spice_transient(chain, t, e, extra_nodes, tmax, name)
+    if tmax is None:
+        spice = join_pieces([piece_transient(chain, t, e, pc, extra_nodes, f"{name}_{k}")
+                             for k, pc in enumerate(pieces(motion, t.size, fs))])
+    else:
+        spice = spice_transient(chain, t, e, extra_nodes, tmax, name)
     return finish_loop(motion, t, e, spice, chain.channels, gyro, rs)

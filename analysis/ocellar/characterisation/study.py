@@ -728,8 +728,10 @@ def characterise(chain=None, progress=True, settings=None, viewpoint=None, gyro=
     """Run the open-loop characterisation of ch. 3.2 on ``chain`` (default the stage netlists).
 
     SPICE runs: 1 chirp (``chirp_duration`` s), 1 two-sine run, one stepped-sine run per
-    surface amplitude and 1 preferred-axis run (one sine per azimuth); they are run
-    ``workers`` at a time. Returns a :class:`CharacterisationResult`.
+    surface amplitude and 1 preferred-axis run (one sine per azimuth), each in the pieces
+    of ``sensor_loop.pieces``; the pieces run ``workers`` at a time, the longest first, and
+    are joined in order, so the result does not depend on ``workers``. Returns a
+    :class:`CharacterisationResult`.
     """
     t0 = time.perf_counter()
     st = Settings() if settings is None else settings
@@ -772,16 +774,25 @@ def characterise(chain=None, progress=True, settings=None, viewpoint=None, gyro=
     extra = [f"pd_{c}" for c in ch] + [f"bp_{c}" for c in ch]
     loops, spice_s, runs = {}, 0.0, {}
     say(f"{len(jobs)} SPICE transients, {sum(d for _, _, d in jobs):.0f} s of motion, {workers} at a time")
+    cuts = {name: sl.pieces(m, inputs[name][0].size, st.fs) for name, m, _ in jobs}
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = {name: pool.submit(sl.spice_transient, chain, inputs[name][0], inputs[name][1], extra,
-                                     None, name) for name, _, _ in jobs}
+        # the longest pieces first, so that neither worker is left with a long one at the end
+        def steps(job):
+            piece = cuts[job[0]][job[1]]
+            return (piece.stop - piece.first) / piece.stride
+
+        order = sorted(((name, k) for name, _, _ in jobs for k in range(len(cuts[name]))), key=steps, reverse=True)
+        futures = {(name, k): pool.submit(sl.piece_transient, chain, inputs[name][0], inputs[name][1],
+                                          cuts[name][k], extra, f"{name}_{k}") for name, k in order}
         for name, m, d in jobs:
-            out = futures[name].result()
+            out = sl.join_pieces([futures[(name, k)].result() for k in range(len(cuts[name]))])
             t, e, rs = inputs[name]
             loops[name] = sl.finish_loop(m, t, e, out, ch, gyro, rs)
             spice_s += out["seconds"]
-            runs[name] = {"simulated_s": d, "wall_s": out["seconds"], "points": out["points"]}
-            say(f"  {name}: {d:.1f} s simulated in {out['seconds']:.1f} s ({out['points']} time points)")
+            runs[name] = {"simulated_s": d, "wall_s": out["seconds"], "points": out["points"],
+                          "pieces": len(cuts[name])}
+            say(f"  {name}: {d:.1f} s simulated in {out['seconds']:.1f} s ({out['points']} time points, "
+                f"{len(cuts[name])} piece{'s' if len(cuts[name]) > 1 else ''})")
 
     chirp = chirp_analysis(loops["chirp"], chirp_m.waveform, model, gyro, roll_table, scale_v, st)
     sines = sine_analysis(loops["sines"], sines_m, model, gyro, roll_table, scale_v, st.fs)
