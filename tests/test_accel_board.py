@@ -17,10 +17,11 @@ from kicad_edit import set_field, set_value
 from bioflight.analysis.accel import board as accel_board
 from bioflight.analysis.accel import board_checks, board_mc, network_checks, network_sim
 from bioflight.analysis.accel.board_geometry import PROJECT, board_chip, footprint_frame, read_pcb_chips, stack_height_m
-from bioflight.analysis.accel.estimator_network import OUTPUTS
+from bioflight.analysis.accel.estimator_network import OUTPUT_SWING, OUTPUTS
 from bioflight.analysis.kicad.project import KicadProject
 from bioflight.analysis.ocellar.board_checks import count_checks, kicad_checks, netlist_parts_check
 from bioflight.analysis.tools.errors import ValueFormatError
+from bioflight.analysis.tools.ngspice import run_script
 from bioflight.analysis.tools.notation import format_kicad_value, parse_kicad_value
 from bioflight.analysis.tools.paths import ROOT
 from bioflight.models.accel.rotation import euler_to_matrix
@@ -221,14 +222,39 @@ def test_noise_matches_the_sensors_and_fails_on_a_wrong_expectation(bench):
     assert not any(verdicts(board_checks.noise_checks(measured, 1.05 * expected)).values())
 
 
-def test_monte_carlo_agrees_with_numpy_and_its_checks_can_fail(board, bench):
-    mc = board_mc.run(board, bench, runs=12)
+@pytest.fixture(scope="module")
+def mc12(board, bench):
+    return board_mc.run(board, bench, runs=12, batches=1)
+
+
+def test_monte_carlo_agrees_with_numpy_and_its_checks_can_fail(mc12):
+    mc = mc12
     v = verdicts(board_checks.mc_checks(mc))
     assert all(v[f"accel_board.mc.{n}.vs_numpy"] for n in ("Fx", "tau_z"))
     assert all(v[f"accel_board.mc.{n}.p99"] for n in ("Fx", "Fy", "Fz", "tau_x", "tau_y", "tau_z"))
     off = board_mc.MonteCarlo(mc.refs, mc.values, mc.spice + 0.02, mc.numpy, mc.nominal)
     v = verdicts(board_checks.mc_checks(off))
     assert not v["accel_board.mc.Fx.p99"] and not v["accel_board.mc.Fx.vs_numpy"]
+
+
+def test_monte_carlo_is_the_same_in_two_batches(board, bench, mc12):
+    two = board_mc.run(board, bench, runs=12, batches=2)
+    assert np.array_equal(two.values, mc12.values) and np.array_equal(two.spice, mc12.spice)
+    assert np.array_equal(two.nominal, mc12.nominal)
+
+
+def test_the_rest_point_start_does_not_move_the_monte_carlo(board, bench, mc12):
+    """Runs started from the nominal rest point (.nodeset) against the same runs from ngspice's own
+    start (gmin stepping): the start moves no output by a tenth of the Monte Carlo's tolerance."""
+    rest = board_mc.rest_point(bench)
+    assert rest and not any("." in n or n.startswith("acc_") or n in ("sw", "+5v") for n in rest)
+    samples = mc12.values[:3]
+    probes = len(board_mc.en.PROBES) + 1
+    own = board_mc._parse(run_script(board_mc._deck(bench, mc12.refs, samples), "mc_own"), [0, 1, 2], probes)
+    fast = board_mc._parse(run_script(board_mc._deck(bench, mc12.refs, samples, rest=rest), "mc_rest"), [0, 1, 2],
+                           probes)
+    worst = max(np.abs(own[k] - fast[k]).max() for k in range(3))
+    assert worst < 0.1 * board_checks.MC_AGREE_FS * OUTPUT_SWING
 
 
 def test_monte_carlo_refuses_too_few_runs(board, bench):

@@ -8,9 +8,19 @@ output it drives most reaches full scale. The drives are B sources reading a swe
 (``pwl(V(sw), ...)``), so one ``dc`` sweep per run gives every probe. The error of output k in
 a run is the largest over the probes of |(v_k(probe) - v_k(rest)) - ideal_k(probe)|, as a
 fraction of the output swing; ideal is numpy's E M y, the geometry's estimator.
+
+What a run costs in ngspice is Newton iterations (some 0.4 ms each: the models' B sources are
+evaluated at every one). From ngspice's own start the op-amp macromodels need dynamic gmin
+stepping, about 470 iterations before the sweep's first point; so the nominal board's rest point
+is solved once (:func:`rest_point`) and every run starts from it through ``.nodeset`` on the
+board's nets, which takes the first point in 5 iterations and the sweep in 23. Only the seven
+vectors printed are saved. The draws are made up front, one stream for all runs as before, and
+split into batches that run as concurrent ngspice processes, so the result does not depend on
+how many there are.
 """
 
 import re
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,12 +29,13 @@ from bioflight.analysis.accel import estimator_network as en
 from bioflight.analysis.accel.estimator_network import OUTPUT_SWING, row_error
 from bioflight.analysis.accel.network_sim import chip_forces
 from bioflight.analysis.ocellar.robustness.tolerance import draw
-from bioflight.analysis.tools.errors import ValueFormatError
+from bioflight.analysis.report.pipeline import workers
+from bioflight.analysis.tools.errors import SimulationError, ValueFormatError
 from bioflight.analysis.tools.ngspice import run_script
 from bioflight.analysis.tools.notation import parse_kicad_value
 from bioflight.models.accel import summing
 
-__all__ = ["MonteCarlo", "probe_states", "probe_readings", "predicted_p99", "mismatch_p99", "run"]
+__all__ = ["MonteCarlo", "probe_states", "probe_readings", "rest_point", "predicted_p99", "mismatch_p99", "run"]
 
 MIN_RUNS = 10
 
@@ -48,7 +59,8 @@ def probe_readings(design):
     return en.probe_readings(design.array.measurement_matrix(), design.scale[:, None] * design.em)
 
 
-def _deck(bench, refs, samples):
+def _drives(bench):
+    """The bench's probe drives: B sources reading the sweep voltage, and the probe states."""
     design = bench.design
     xs = probe_states(design)
     forces = np.concatenate([np.zeros((1, len(design.labels) // 3, 3)), chip_forces(design, xs)])   # g
@@ -57,23 +69,70 @@ def _deck(bench, refs, samples):
         for a, n in enumerate("xyz"):
             pts = ", ".join(f"{k}, {v:.10g}" for k, v in enumerate(forces[:, c, a]))
             drives.append(f"Bacc_{c}{n} {bench.drive(c, n)} 0 V = pwl(V(sw), {pts})")
+    return drives, len(forces)
+
+
+def _source_nodes(text):
+    """Nodes an ideal voltage source sets at the deck's top level (V, E, and B sources of V =)."""
+    out, depth = set(), 0
+    for line in text.splitlines():
+        words = line.split()
+        if not words:
+            continue
+        head = words[0].lower()
+        depth += head == ".subckt"
+        depth -= head == ".ends"
+        if depth == 0 and len(words) > 2 and (head[0] in "ve" or (head[0] == "b" and " v =" in line.lower())):
+            out.add(words[1].lower())
+    return out
+
+
+_VALUE = re.compile(r"^\s*(\S+)\s+=\s+([-+0-9.eE]+)\s*$")
+
+
+def rest_point(bench):
+    """{node: volts} of the nominal board at rest (the sweep's first point), solved from ngspice's
+    own start: the board's nets, without the models' internal nodes (``xu20.xa.n1``), branch
+    currents, ground and the nodes an ideal source of the bench sets (a nodeset there, or on both
+    ends of a model's zero-volt current sense, fights the source and stalls Newton's method)."""
+    drives, _ = _drives(bench)
+    deck = bench.deck(drives)
+    text = run_script(deck + "\n" + "\n".join([".control", "set numdgt=15", "op", "print all", "quit", ".endc",
+                                                ".end"]), "accel_board_mc_rest")
+    fixed = _source_nodes(deck) | {"0", "gnd"}
+    out = {}
+    for line in text.splitlines():
+        m = _VALUE.match(line)
+        if m and "." not in m.group(1) and "#" not in m.group(1) and m.group(1).lower() not in fixed:
+            out[m.group(1).lower()] = float(m.group(2))
+    if not out:
+        raise SimulationError("accel_board_mc_rest: ngspice printed no node voltages for the board at rest")
+    return out
+
+
+def _deck(bench, refs, samples, first=0, nominal=False, rest=None):
+    """One batch: runs ``first`` .. of ``samples``; ``nominal`` adds the nominal board as run -1;
+    ``rest`` (:func:`rest_point`) the nodesets every run starts from (None: ngspice's own start)."""
+    drives, points = _drives(bench)
     outs = " ".join(f"v({o})" for o in bench.outputs) + f" v({bench.ref})"
-    ctl = [".control", "set numdgt=12", "set width=400"]
-    sweep = f"dc VSW 0 {len(forces) - 1} 1"
-    ctl += ["echo RUN -1", sweep, f"print {outs}", "destroy all"]
+    nodesets = [f".nodeset v({n})={v:.15g}" for n, v in (rest or {}).items()]
+    ctl = [".control", "set numdgt=12", "set width=400", f"save {outs}"]
+    sweep = f"dc VSW 0 {points - 1} 1"
+    if nominal:
+        ctl += ["echo RUN -1", sweep, f"print {outs}", "destroy all"]
     for k, row in enumerate(samples):
-        ctl.append(f"echo RUN {k}")
+        ctl.append(f"echo RUN {first + k}")
         ctl += [f"alter {ref} = {value:.9g}" for ref, value in zip(refs, row)]
         ctl += [sweep, f"print {outs}", "destroy all"]
     ctl += ["quit", ".endc", ".end"]
-    return bench.deck(drives) + "\n" + "\n".join(ctl), xs
+    return "\n".join([bench.deck(drives), *nodesets, *ctl])
 
 
 _NUM = r"[-+0-9.eE]+"
 
 
-def _parse(stdout, runs, probes):
-    """{run: (points, 7) array of the six outputs and the reference}."""
+def _parse(stdout, expected, probes):
+    """{run: (points, 7) array of the six outputs and the reference}; ``expected`` the run numbers."""
     out, run, rows = {}, None, []
     for line in stdout.splitlines():
         words = line.split()
@@ -87,7 +146,7 @@ def _parse(stdout, runs, probes):
             rows.append([float(w) for w in words[2:9]])
     if run is not None:
         out[run] = np.array(rows)
-    bad = [k for k in range(-1, runs) if k not in out or out[k].shape != (probes, 7)]
+    bad = [k for k in expected if k not in out or out[k].shape != (probes, 7)]
     if bad:
         raise ValueFormatError(f"the Monte Carlo's ngspice output lacks runs {bad[:5]} (expected {probes} sweep "
                                "points of 7 vectors each)")
@@ -134,8 +193,34 @@ def mismatch_p99(design, tolerance=0.10, runs=400, seed=20150103):
     return np.percentile(errs, 99, axis=0)
 
 
-def run(board, bench, runs=1000, seed=20150102):
-    """The Monte Carlo over every resistor of the summing rows and the reference divider."""
+def _simulate(bench, refs, samples, batches=None):
+    """{run: sweep} for every run of ``samples`` and the nominal (-1), in ``batches`` concurrent
+    ngspice processes (default: bioflight's worker count). A batch that finds no solution from
+    the rest point is run again from ngspice's own start (slower, every run through gmin stepping)."""
+    rest = rest_point(bench)
+    chunks = [c for c in np.array_split(np.arange(len(samples)), batches or workers()) if c.size]
+
+    def one(k_idx):
+        k, idx = k_idx
+        expected = ([-1] if k == 0 else []) + [int(i) for i in idx]
+        name = f"accel_board_mc_{k}"
+        try:
+            text = run_script(_deck(bench, refs, samples[idx], int(idx[0]), k == 0, rest), name)
+        except SimulationError:
+            text = run_script(_deck(bench, refs, samples[idx], int(idx[0]), k == 0), name)
+        return _parse(text, expected, len(en.PROBES) + 1)
+
+    parsed = {}
+    with ThreadPoolExecutor(max_workers=len(chunks)) as pool:
+        for part in pool.map(one, enumerate(chunks)):
+            parsed.update(part)
+    return parsed
+
+
+def run(board, bench, runs=1000, seed=20150102, batches=None):
+    """The Monte Carlo over every resistor of the summing rows and the reference divider;
+    ``batches`` concurrent ngspice processes (default: bioflight's worker count; the result is
+    the same for any number)."""
     if runs < MIN_RUNS:
         raise ValueFormatError(f"the board's Monte Carlo needs at least {MIN_RUNS} runs, got {runs}")
     refs = sorted((r for r in board.tolerance if r.startswith("R")), key=lambda r: int(r[1:]))
@@ -145,8 +230,7 @@ def run(board, bench, runs=1000, seed=20150102):
             values[part.ref] = parse_kicad_value(part.value, f"{part.where()} Value")
             values[f"TOL_{part.ref}"] = board.tolerance[part.ref]
     samples = draw(values, [(r, r) for r in refs], runs, seed)
-    deck, _ = _deck(bench, refs, samples)
-    parsed = _parse(run_script(deck, "accel_board_mc"), runs, len(en.PROBES) + 1)
+    parsed = _simulate(bench, refs, samples, batches)
     design = bench.design
     y, ideal = probe_readings(design)
     spice = np.array([_errors(parsed[k], ideal) for k in range(runs)])
