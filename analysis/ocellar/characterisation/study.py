@@ -670,8 +670,11 @@ class Tolerances:
                     "of one sample, h = 1 ms (frequency warp (w h)^2/12 = 1.3e-3 at 125 rad/s, times "
                     "|d ln H / d ln w| <= 0.65): below 0.09 %; cubic resampling of points 1 ms apart "
                     "((w h)^4/384): below 0.01 %; together about 0.1 %, 5x margin",
-        "sine": "fidelity budget plus aliasing of the scene's harmonics at 1 kHz sampling",
-        "surface": "as the sines, at up to 45 deg where the irradiance holds strong harmonics",
+        "sine": "fidelity budget plus aliasing of the scene's harmonics at 1 kHz sampling; the slower sine's "
+                "thinned table as for the surface",
+        "surface": "as the sines, at up to 45 deg where the irradiance holds strong harmonics; a slow sine "
+                   "steps and reads its table every few samples (w h <= 0.05: warp and interpolation 2e-4 "
+                   "each, plus the ray bundle's ripple the thinning aliases, 1e-4 measured)",
         "welch": "H1 of a swept sine is not that of a stationary signal: the angle amplitude and with it "
                  "the scene's describing gain change within one segment (by about 2 % between 1 and 10 deg), "
                  "Hann leakage mixes neighbouring frequencies, and at coherence 0.99 the part of p_hat the input "
