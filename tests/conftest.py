@@ -1,26 +1,50 @@
 """Shared fixtures: one run of every stage and board check per test session, the
-schematic read once, and copies of the KiCad project that a test may edit."""
+schematic read once, and copies of the KiCad project that a test may edit.
+
+Under pytest-xdist (``--dist loadgroup``, set in pyproject.toml) each test file is one unit
+of work, so a module-scoped fixture is computed on one worker only; the files whose tests
+take ``verification`` form one unit together, so that run is made once per session, not
+once per worker."""
 
 import shutil
 
 import pytest
 
 from bioflight.analysis.ocellar.board import PROJECT, board_chain4
+from bioflight.analysis.ocellar.values import ensure_values_file
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.tools.paths import ROOT
+
+#: Size of the tests' tolerance Monte Carlo (the report runs 1000). Its checks and the tests
+#: on its samples state their tolerances in standard errors of N runs (4 for the median and
+#: spread of wo, 5 for each part's sampled spread), so they hold at any N; at 100 they still
+#: resolve a bias of wo of 0.9 % and a spread 35 % off that of sigma = tol/3 (a uniform draw
+#: over +-tol is 73 % off, sigma = tol/2 50 %), and every sampled board's flicker is checked
+#: against its own prediction.
+MC_RUNS = 100
+
+#: The xdist_group of the files whose tests take ``verification``.
+VERIFICATION_GROUP = "verification"
 
 
 @pytest.fixture(scope="session")
 def verification():
-    """The verification of the stage netlists and the board, run once (a 300-run
-    tolerance Monte Carlo, whose statistical tolerances scale with the run count)."""
-    return run(progress=False, mc_runs=300)
+    """The verification of the stage netlists and the board, run once (with a tolerance
+    Monte Carlo of MC_RUNS boards, whose statistical tolerances scale with the run count)."""
+    return run(progress=False, mc_runs=MC_RUNS)
 
 
 @pytest.fixture(scope="session")
 def board_chain():
     """The chain exported from the committed schematic."""
     return board_chain4()
+
+
+@pytest.fixture(scope="session")
+def values_file():
+    """build/values.inc written from the committed schematic, once per session (every call of
+    ``ensure_values_file()`` without a path runs kicad-cli to write it again)."""
+    return ensure_values_file()
 
 
 def by_prefix(verification, prefix):
@@ -36,3 +60,13 @@ def project_copy(tmp_path):
     shutil.copytree(PROJECT.directory, dest, ignore=shutil.ignore_patterns("*-backups", "fp-info-cache", "*.kicad_prl"))
     shutil.copytree(ROOT / "spice" / "models", tmp_path / "spice" / "models")
     return dest
+
+
+def pytest_collection_modifyitems(config, items):
+    """An xdist_group per test file (a test that names its own group keeps it), and one
+    group for every file with a test that takes ``verification``."""
+    shared = {item.path for item in items if "verification" in getattr(item, "fixturenames", ())}
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            name = VERIFICATION_GROUP if item.path in shared else item.path.relative_to(config.rootpath).as_posix()
+            item.add_marker(pytest.mark.xdist_group(name))

@@ -11,7 +11,6 @@ import pytest
 from kicad_edit import symbols_by_reference
 
 from bioflight.analysis.kicad.pcb import board_geometry, board_parts, design_rules
-from bioflight.analysis.kicad.runner import run_drc, run_erc
 from bioflight.analysis.kicad.schematic import spice_elements
 from bioflight.analysis.kicad.sexpr import parse_sexpr
 from bioflight.analysis.ocellar import bandpass_checks, estimator_checks
@@ -78,13 +77,15 @@ def expected_matrix(values):
 
 # --------------------------------------------------------------------------- KiCad checks
 
-def test_erc_is_clean():
-    erc = run_erc(PROJECT.schematic)
+def test_erc_is_clean(verification):
+    """kicad-cli's ERC of the committed schematic (the run the board step of the verification made)."""
+    erc = verification.data["board"]["erc"]
     assert (erc["errors"], erc["warnings"]) == (0, 0), erc["violations"]
 
 
-def test_drc_parity_and_connections_are_clean():
-    drc = run_drc(PROJECT.pcb)
+def test_drc_parity_and_connections_are_clean(verification):
+    """kicad-cli's DRC of the committed board with schematic parity (the verification's run)."""
+    drc = verification.data["board"]["drc"]
     assert (drc["violations"], drc["unconnected"], drc["parity"]) == (0, 0, 0), drc["details"]
 
 

@@ -4,7 +4,6 @@ import pytest
 
 from bioflight.analysis.kicad.outputs import jobset_jobs
 from bioflight.analysis.kicad.pcb import board_parts
-from bioflight.analysis.kicad.schematic import read_schematic
 from bioflight.analysis.ocellar.board import PROJECT
 
 
@@ -34,9 +33,11 @@ def test_the_jobset_makes_every_other_output(jobs, kind):
     assert kind in jobs
 
 
-def test_every_part_on_the_board_has_an_orderable_line():
+def test_every_part_on_the_board_has_an_orderable_line(verification):
+    """Every footprint's symbol (read by the verification's board step from kicad-cli's
+    netlist of the committed schematic) has a manufacturer, a part number and a spec."""
     on_board = {ref for ref, p in board_parts(PROJECT.pcb).items() if not p["board_only"]}
-    parts = {p.ref: p for p in read_schematic(PROJECT.schematic).parts}
+    parts = {p.ref: p for p in verification.data["board"]["parts"]}
     missing = sorted(ref for ref in on_board
                      if not all(parts[ref].fields.get(name, "").strip() for name in ("MPN", "Manufacturer", "Spec")))
     assert missing == []

@@ -17,7 +17,7 @@ from bioflight.analysis.ocellar.characterisation import study
 from bioflight.analysis.ocellar.identification import checks as id_checks
 from bioflight.analysis.ocellar.robustness import checks as robustness
 from bioflight.analysis.ocellar.robustness import flicker, noise, tolerance
-from bioflight.analysis.ocellar.values import ensure_values_file, read_values
+from bioflight.analysis.ocellar.values import read_values
 from bioflight.models.ocellar import estimator as est
 from bioflight.models.ocellar.identification import IdentificationSettings, expected_rate_gains, identify
 from bioflight.models.ocellar.ocellus import FOUR_OCELLI
@@ -49,11 +49,6 @@ def test_isl28208_checks_fail_on_a_slow_amplifier():
 
 
 # --------------------------------------------------------------------------- chain
-
-@pytest.fixture(scope="module")
-def values_file():
-    return ensure_values_file()
-
 
 def test_bandpass_checks_fail_on_a_moved_pole(values_file):
     m = bandpass_checks.measure_stage(read_values(values_file), values_file)

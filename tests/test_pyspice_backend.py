@@ -3,12 +3,11 @@
 import numpy as np
 
 from bioflight.analysis.ocellar.bandpass_checks import ac_command, measure_stage, stage_deck
-from bioflight.analysis.ocellar.values import ensure_values_file, read_values
+from bioflight.analysis.ocellar.values import read_values
 from bioflight.analysis.tools.pyspice_backend import run_shared
 
 
-def test_shared_library_matches_batch():
-    values_file = ensure_values_file()
+def test_shared_library_matches_batch(values_file):
     values = read_values(values_file)
     batch = measure_stage(values, values_file)
     f = batch.w / (2 * np.pi)
