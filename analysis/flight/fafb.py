@@ -9,7 +9,7 @@ import control as ct
 import numpy as np
 
 from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_text
-from bioflight.models.flight import fafb
+from bioflight.models.flight import fafb, lti
 from bioflight.models.flight import lateral as lat
 
 __all__ = ["FafbStudy", "fafb_study", "fafb_checks", "reductions", "T_END", "GUST_S", "REDUCTION_BAND", "TABLE_4_4",
@@ -276,11 +276,11 @@ def shape_study(model=None, loops=None, rate=500.0):
                 met = {}
                 for mode, sys in loops.items():
                     if width == 0.0:
-                        y = np.squeeze(ct.impulse_response(sys, t, input=channel).outputs)[output]
+                        y = lti.impulse(sys, t, input=channel)[output]
                     else:
                         u = np.zeros((4, len(t)))
                         u[channel] = np.where(t < width, 1.0 / width if kind == "pulse" else 1.0, 0.0)
-                        y = ct.forced_response(sys, t, u).outputs[output]
+                        y = lti.response(sys, t, u)[output]
                     met[mode] = _metrics(y, t)
                 out[(kind, width, window)] = percent_reduction(met["nominal"], met["fafb"])
     return out

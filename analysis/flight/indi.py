@@ -35,7 +35,7 @@ from scipy import linalg, signal
 from bioflight.analysis.flight import fafb as fafb_study
 from bioflight.analysis.flight.fafb import DELAYS_S, FILTER_HZ, GUST_S, T_END, percent_reduction
 from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check
-from bioflight.models.flight import fafb, indi, roll
+from bioflight.models.flight import fafb, indi, lti, roll
 from bioflight.models.flight import lateral as lat
 
 __all__ = ["GAINS", "REGION_TAUS", "CONDITIONS", "LOOPS", "MP_FLIGHT_DEG", "NOISE_SIGMAS", "NOISE_SOURCES",
@@ -235,13 +235,13 @@ def _metrics(x, t):
 def _phi_impulse(sys4, t):
     """Roll angle after a unit d_i impulse (phi does not read d_i directly: D = 0)."""
     one = ct.ss(sys4.A, sys4.B[:, 1:2], sys4.C[2:3], sys4.D[2:3, 1:2])
-    return np.squeeze(ct.impulse_response(one, t).outputs)
+    return lti.impulse(one, t)[0]
 
 
 def _gust(sys4, t):
     u = np.zeros((4, len(t)))
     u[2] = np.where(t < GUST_S, 1.0, 0.0)
-    return ct.forced_response(sys4, t, u).outputs[3]
+    return lti.response(sys4, t, u)[3]
 
 
 def gain_boundary_exact(model, tau, filter_hz, lo=1.0, hi=2.0, steps=20, omega=OMEGA_DELAY):

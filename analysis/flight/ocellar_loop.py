@@ -43,7 +43,7 @@ from bioflight.analysis.flight.roll import canonical_poles, rhp_count
 from bioflight.analysis.flight.spice_loops import committed_library, peak_error
 from bioflight.analysis.tools.checks import absolute_check, bound_check, relative_check, versus_text
 from bioflight.analysis.tools.ngspice import Analysis, run_deck
-from bioflight.models.flight import damping, roll
+from bioflight.models.flight import damping, lti, roll
 
 __all__ = ["CONFIGS", "TABLE_4_1", "N_TRIALS", "T_END", "T_IMPULSE", "PULSE_S", "FLICKER_HZ", "FLICKER_DEPTH",
            "LUMINANCE_NOISE", "GYRO_NOISE", "CHANNELS", "BOARD_CONFIGS", "GYRO_TMAX", "BOARD_TMAX", "BOARD_OPTIONS",
@@ -182,7 +182,7 @@ def _pulse_response(system, amplitude, t=None):
     t = _times() if t is None else t
     pts = _pulse_points(amplitude)
     u = np.interp(t, [p[0] for p in pts], [p[1] for p in pts], right=0.0)
-    return t, np.asarray(ct.forced_response(system, t, u).outputs)
+    return t, lti.response(system, t, u)[0]
 
 
 def metrics(t, trials):
