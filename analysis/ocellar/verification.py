@@ -99,8 +99,10 @@ STEPS = [("device models", _devices), ("band-pass stage", _bandpass), ("differen
          ("noise, flicker, tolerances", _robustness)]
 
 
-def run(values_file=None, progress=True, extra_steps=(), mc_runs=1000):
-    """Run every step; ``extra_steps`` are (label, function(verification, context)) pairs.
+def run(values_file=None, progress=True, extra_steps=(), mc_runs=1000, before_robustness=()):
+    """Run every step; ``extra_steps`` are (label, function(verification, context)) pairs run
+    last, ``before_robustness`` pairs run once the circuit is known (the board exported) and
+    before noise, flicker and tolerances (the report starts its studies of the circuit there).
 
     ``values_file`` None: the schematic's values and the board steps; a path: a what-if
     study on the stage netlists only. ``mc_runs`` sets the size of the tolerance Monte Carlo.
@@ -110,7 +112,9 @@ def run(values_file=None, progress=True, extra_steps=(), mc_runs=1000):
     ctx = {"values_file": values_file, "values": read_values(values_file), "mc_runs": mc_runs,
            "progress": progress}
     require(ctx["values"], required_keys(), str(values_file))     # before any simulation
-    steps = [s for s in STEPS if not (v.what_if and s[1] is board_checks.board_step)] + list(extra_steps)
+    steps = [s for s in STEPS if not (v.what_if and s[1] is board_checks.board_step)]
+    at = [fn for _, fn in steps].index(_robustness)
+    steps = steps[:at] + list(before_robustness) + steps[at:] + list(extra_steps)
     for k, (label, step) in enumerate(steps, start=1):
         if progress:
             print(f"[{k}/{len(steps)}] {label} ...", file=sys.stderr, flush=True)

@@ -113,7 +113,7 @@ def _build(args, out):
         accel_files = None if getattr(args, "no_accel", False) else pool.submit(
             kicad_outputs.outputs, ACCEL_PROJECT, render=not args.no_render, checks=False)
         v = run(args.values, progress=progress, mc_runs=args.mc_runs,
-                extra_steps=list(zip(_STUDY_STEPS, (dispatch, gather))))
+                before_robustness=[(_STUDY_STEPS[0], dispatch)], extra_steps=[(_STUDY_STEPS[1], gather)])
         files = board_files.result() if board_files else {}
         if accel_files:
             found["accel_files"] = accel_files.result()
