@@ -25,7 +25,7 @@ from bioflight.analysis.accel.calibrate import Settings, run_calibration
 from bioflight.analysis.accel.recording import read_recording
 from bioflight.models.accel import simulation
 from bioflight.models.accel.calibration.body_states import lowpass
-from bioflight.models.accel.estimator import crb, estimator, weighted_estimator
+from bioflight.models.accel.estimator import crb, estimator, estimators, full_rank, weighted_estimator
 from bioflight.models.accel.geometry import quadrotor_chips
 from bioflight.models.accel.kinematics import point_matrix
 
@@ -115,22 +115,23 @@ def position_predictions(grid, n_geometries, samples, seed):
         pool = simulation.random_geometry(max(grid.ns), rng)
         x = simulation.multisine_motion(t, rng)
         rng.standard_normal((len(grid.values), samples, max(grid.ns)))     # keep the stream in step with the grid
+        gram_x = x.T @ x
         for i, n in enumerate(grid.ns):
             sub = pool.subset(np.arange(n))
             c = sub.measurement_matrix()
             m = estimator(c)
-            y = x @ c.T
-            sigma = float(np.sqrt(np.mean(y * y)) / 50.0)
+            sigma = float(np.sqrt(np.sum(c * (c @ gram_x)) / (samples * n)) / 50.0)     # rms of y = C x, / SNR
             bound = np.diag(crb(c, sigma))
-            for j, eps in enumerate(grid.values):
-                moved = simulation.perturb_positions(sub.positions, eps, np.random.default_rng([seed, g, i]))
-                c_moved = np.einsum("ni,nij->nj", sub.gain_directions(), point_matrix(moved))
-                dc = c_moved - c
-                m_moved = estimator(c_moved)
-                e1, e2 = x @ (m @ dc).T, x @ (m_moved @ dc).T
-                first[g, i, j] = np.sqrt(bound + np.sum(e1 * e1, axis=0) / (len(x) - 1))
-                exact[g, i, j] = np.sqrt(sigma ** 2 * np.sum(m_moved ** 2, axis=1) + np.sum(e2 * e2, axis=0)
-                                         / (len(x) - 1))
+            # every eps_r at once: dC (eps, n, 12), the model's estimators (eps, 12, n); the sum over
+            # the samples of (x B^T)^2 for B = M dC is diag(B X B^T), X = x^T x
+            c_moved = simulation.moved_matrices(sub, grid.values, seed, g, i)
+            dc = c_moved - c
+            m_moved = estimators(c_moved)
+            b1, b2 = m @ dc, m_moved @ dc
+            e1 = np.einsum("vsi,ij,vsj->vs", b1, gram_x, b1)
+            e2 = np.einsum("vsi,ij,vsj->vs", b2, gram_x, b2)
+            first[g, i] = np.sqrt(bound + e1 / (len(x) - 1))
+            exact[g, i] = np.sqrt(sigma ** 2 * np.sum(m_moved ** 2, axis=2) + e2 / (len(x) - 1))
     return first.mean(0), exact.mean(0)
 
 
@@ -189,11 +190,18 @@ def _true_states_at(rec, run):
     return type(s)(*(v[idx] for v in cols))
 
 
-def _one(spec, folder, settings):
+def _recording(spec, folder):
+    """(the simulated recording with its truth, the recording as read back from its CSV file)."""
     rec = simulated.make(spec)
     path, _ = simulated.write(Path(folder) / "recording.csv", rec, "mocap", spec)
+    return rec, read_recording(path)
+
+
+def _one(spec, folder, settings, recording=None):
+    """One calibration of ``spec``'s recording (``recording``: from :func:`_recording`, made when None)."""
+    rec, read = recording or _recording(spec, folder)
     started = time.perf_counter()
-    run = run_calibration(read_recording(path), settings)
+    run = run_calibration(read, settings)
     seconds = time.perf_counter() - started
     truth = rec.truth
     z = (run.calibration.array.parameters() - truth.parameters()) / run.calibration.sd
@@ -207,12 +215,13 @@ def calibration_study(cutoffs=(4.0, 6.0, 8.0, 10.0, 14.0)):
     """Every case of :data:`CASES` through CSV and back; the own case also at several cutoffs."""
     out = {}
     with tempfile.TemporaryDirectory(prefix="bioflight-accel-") as folder:
+        own_recording = _recording(CASES["own"], folder)
         for name, spec in CASES.items():
-            out[name] = _one(spec, folder, Settings())
+            out[name] = _one(spec, folder, Settings(), own_recording if name == "own" else None)
         own = out["own"]
-        for fc in cutoffs:
+        for fc in cutoffs:                     # the same recording at each cutoff
             try:
-                case = _one(CASES["own"], folder, replace(Settings(), cutoff_hz=fc))
+                case = _one(CASES["own"], folder, replace(Settings(), cutoff_hz=fc), own_recording)
                 own.cutoff_sweep[fc] = case.errors
             except Exception as exc:           # a cutoff that cannot calibrate is itself a result
                 own.cutoff_sweep[fc] = str(exc)
@@ -291,21 +300,19 @@ def subset_study(case, subsets=500, ns=range(13, 25), seed=318):
     mean, sd, mean_true, pred, pred_ref, diff_sd = (np.zeros(len(ns)) for _ in range(6))
     k = len(y)
     for i, n in enumerate(ns):
-        err, err_true, p, pr = [], [], [], []
-        for _ in range(subsets):
-            pick = np.sort(rng.choice(cal.array.n, n, replace=False))
-            try:
-                m = estimator(c_all[pick])
-            except ValueError:
-                continue                       # a subset that cannot see every state
-            pdot = y[:, pick] @ m[3]
-            err.append(math.sqrt(np.sum((ref - pdot) ** 2) / (k - 1)))
-            err_true.append(math.sqrt(np.sum((true - pdot) ** 2) / (k - 1)))
-            p.append(noise * math.sqrt(np.sum(m[3] ** 2)))
-            pr.append(math.hypot(p[-1], ref_noise))
+        picks = np.array([np.sort(rng.choice(cal.array.n, n, replace=False)) for _ in range(subsets)])
+        picks = picks[full_rank(c_all[picks])]          # a subset that cannot see every state is left out
+        # every subset's pdot row of M = pinv(C) (2.50), spread over all axes (zero where not picked)
+        rows = np.zeros((len(picks), cal.array.n))
+        np.put_along_axis(rows, picks, np.linalg.pinv(c_all[picks])[:, 3, :], axis=1)
+        pdot = y @ rows.T                                 # (K, subsets)
+        err = np.sqrt(np.sum((ref[:, None] - pdot) ** 2, axis=0) / (k - 1))
+        err_true = np.sqrt(np.sum((true[:, None] - pdot) ** 2, axis=0) / (k - 1))
+        p = noise * np.sqrt(np.sum(rows ** 2, axis=1))
+        pr = np.hypot(p, ref_noise)
         mean[i], sd[i], mean_true[i], pred[i] = np.mean(err), np.std(err, ddof=1), np.mean(err_true), np.mean(p)
         pred_ref[i] = np.mean(pr)
-        diff_sd[i] = np.std(np.subtract(err, pr), ddof=1)
+        diff_sd[i] = np.std(err - pr, ddof=1)
     # each mean's standard error: the spread over subsets, and the sampling error of one sigma_e
     # from K filtered samples (about K 2 fc / fs independent ones), which remains at n = 24 where
     # there is a single subset

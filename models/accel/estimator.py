@@ -22,9 +22,9 @@ import numpy as np
 from bioflight.models.accel.kinematics import STATES
 from bioflight.models.ties import order_descending
 
-__all__ = ["GeometryError", "Observability", "observability", "estimator", "force_torque_estimator", "crb",
-           "weighted_estimator", "geometry_figures", "GeometryFigures", "RANK_RTOL", "UNCERTAINTY_FACTOR",
-           "canonical_null_basis"]
+__all__ = ["GeometryError", "Observability", "observability", "estimator", "estimators", "full_rank",
+           "force_torque_estimator", "crb", "weighted_estimator", "geometry_figures", "GeometryFigures", "RANK_RTOL",
+           "UNCERTAINTY_FACTOR", "canonical_null_basis"]
 
 #: Singular values below RANK_RTOL times the largest count as zero (C's columns scaled as
 #: in :func:`observability`).
@@ -158,6 +158,30 @@ def estimator(c, name="measurement matrix", states=STATES, uncertainty=None):
     c = np.asarray(c, dtype=float)
     _refuse(c, name, states, uncertainty)
     return np.linalg.pinv(c)
+
+
+def full_rank(cs, states=STATES):
+    """(...,) True where a stack of measurement matrices (..., n, 12) sees every state: the rank test
+    of :func:`observability` (columns scaled to unit rms, singular values above RANK_RTOL times
+    the largest), for all of them at once."""
+    cs = np.asarray(cs, dtype=float)
+    if cs.ndim < 2 or cs.shape[-1] != len(states) or not np.all(np.isfinite(cs)):
+        raise ValueError(f"measurement matrices: expected finite (..., n, {len(states)}) arrays, got shape {cs.shape}")
+    if cs.shape[-2] < len(states):
+        return np.zeros(cs.shape[:-2], dtype=bool)
+    scales = np.sqrt(np.mean(cs ** 2, axis=-2, keepdims=True))
+    sv = np.linalg.svd(cs / np.where(scales > 0, scales, 1.0), compute_uv=False)
+    return sv[..., -1] > RANK_RTOL * np.maximum(sv[..., 0], 1e-300)
+
+
+def estimators(cs, name="measurement matrix", states=STATES):
+    """M = pinv(C) of (2.50) for a stack of measurement matrices (..., n, 12) at once, refused as
+    :func:`estimator` refuses (GeometryError naming what the first rank-deficient one cannot see)."""
+    cs = np.asarray(cs, dtype=float)
+    seen = full_rank(cs, states)
+    for k in np.flatnonzero(~seen.reshape(-1))[:1]:
+        _refuse(cs.reshape(-1, *cs.shape[-2:])[k], name, states)
+    return np.linalg.pinv(cs)
 
 
 def weighted_estimator(c, sigma, name="measurement matrix", states=STATES):

@@ -26,11 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from bioflight.models.accel.array import SensorArray
-from bioflight.models.accel.estimator import crb, estimator
-from bioflight.models.accel.kinematics import state_vector
+from bioflight.models.accel.estimator import crb, estimator, estimators
+from bioflight.models.accel.kinematics import point_matrix, state_vector
 
-__all__ = ["random_geometry", "multisine_motion", "standard_error", "perturb_positions", "Case", "run_case",
-           "noise_grid", "position_grid", "Grid"]
+__all__ = ["random_geometry", "multisine_motion", "standard_error", "perturb_positions", "moved_matrices", "Case",
+           "run_case", "noise_grid", "position_grid", "Grid"]
 
 
 def random_geometry(n, rng, radius=0.2, height=0.05, kappa=1.0):
@@ -112,22 +112,60 @@ class Grid:
     per_geometry_crb: np.ndarray = None
 
 
+def moved_matrices(sub, eps, seed, g, i):
+    """C of the estimator's model for every eps_r (len(eps), n, 12): the positions of ``sub`` off by
+    one draw per geometry g and size index i (seeded [seed, g, i]), scaled for each eps_r as
+    :func:`perturb_positions` scales it (2.52), (2.55)."""
+    pos = sub.positions
+    eps = np.asarray(eps, dtype=float)
+    u = np.random.default_rng([seed, g, i]).uniform(-1, 1, pos.shape)
+    moved = pos[None] + u[None] * (eps[:, None, None] * np.abs(pos).max() / np.abs(u).max())
+    moved[eps == 0] = pos
+    return np.einsum("ni,vnij->vnj", sub.gain_directions(), point_matrix(moved))
+
+
+def _sums_of_squares(gram_x, a, gram_nu, c, m, sigma):
+    """sum_k e_k^2 per state (V, 12) of e = x - (C x + sigma nu) M^T over K samples, from sums
+    over the samples taken once per geometry: X = x^T x (12, 12), A = nu^T x (V, n, 12) and
+    N = nu^T nu (V, n, n), with r0 = x Q, Q = I - C^T M^T:
+
+        sum e^2 = diag(Q^T X Q) - 2 sigma diag(M A Q) + sigma^2 diag(M N M^T)
+
+    ``m`` (12, n) or one per column (V, 12, n), ``sigma`` (V,)."""
+    m = np.broadcast_to(m, (len(sigma),) + np.shape(m)[-2:])
+    q = np.eye(12) - np.swapaxes(m @ c, 1, 2)                          # (V, 12, 12)
+    bias = np.einsum("vij,ik,vkj->vj", q, gram_x, q)                   # diag(Q^T X Q)
+    cross = np.einsum("vsi,vis->vs", m, a @ q)                         # diag(M A Q)
+    quad = np.einsum("vsi,vij,vsj->vs", m, gram_nu, m)                 # diag(M N M^T)
+    return bias - 2 * sigma[:, None] * cross + sigma[:, None] ** 2 * quad
+
+
 def _grid(ns, values, kind, n_geometries, samples, seed, snr=50.0, duration_s=10.0):
+    """The same draws and cases as :func:`run_case` column by column, evaluated through sums over
+    the samples (:func:`_sums_of_squares`): the motion's and the noise's second moments once per
+    geometry, then every size and column from 12 x 12 and n x n matrices."""
     rng = np.random.default_rng(seed)
     t = np.linspace(0, duration_s, samples)
+    values = np.asarray(values, dtype=float)
     out = np.zeros((n_geometries, len(ns), len(values), 12))
     bound = np.zeros_like(out)
     for g in range(n_geometries):
         pool = random_geometry(max(ns), rng)
         x = multisine_motion(t, rng)
         noise = rng.standard_normal((len(values), samples, max(ns)))      # its own draw for every column
+        gram_x = x.T @ x
+        a_all = np.swapaxes(noise, 1, 2) @ x                               # (V, N, 12)
+        n_all = np.swapaxes(noise, 1, 2) @ noise                           # (V, N, N)
         for i, n in enumerate(ns):
             sub = pool.subset(np.arange(n))
-            for j, v in enumerate(values):
-                case = (run_case(sub, x, v, 0.0, rng, noise[j, :, :n]) if kind == "snr"
-                        else run_case(sub, x, snr, v, np.random.default_rng([seed, g, i]), noise[j, :, :n]))
-                out[g, i, j], bound[g, i, j] = case.sigma_e, case.crb_sd
-    return Grid(np.asarray(ns), np.asarray(values, dtype=float), out.mean(0), bound.mean(0), out.std(0, ddof=1),
+            c = sub.measurement_matrix()
+            rms = float(np.sqrt(np.sum(c * (c @ gram_x)) / (samples * n)))    # rms of y = C x
+            sigma = rms / values if kind == "snr" else np.full(len(values), rms / snr)
+            m = estimator(c) if kind == "snr" else estimators(moved_matrices(sub, values, seed, g, i))
+            sq = _sums_of_squares(gram_x, a_all[:, :n], n_all[:, :n, :n], c, m, sigma)
+            out[g, i] = np.sqrt(np.maximum(sq, 0.0) / (samples - 1))
+            bound[g, i] = np.sqrt(sigma[:, None] ** 2 * np.diag(crb(c, 1.0))[None, :])
+    return Grid(np.asarray(ns), values, out.mean(0), bound.mean(0), out.std(0, ddof=1),
                 (out / bound).mean(0), n_geometries, samples, out, bound)
 
 
