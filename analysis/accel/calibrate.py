@@ -33,9 +33,9 @@ from bioflight.models.accel.calibration.body_states import (
     edge_samples,
     filtered_regressors,
     from_poses,
-    lowpass,
+    smooth_columns,
 )
-from bioflight.models.accel.calibration.cutoff import choose_cutoff, readings_band
+from bioflight.models.accel.calibration.cutoff import cutoff_for, readings_band
 from bioflight.models.accel.calibration.errors_in_variables import noisy_poses, pose_noise
 from bioflight.models.accel.calibration.fit import USEFUL_SD, ExcitationError, UnresponsiveAxisError, calibrate
 from bioflight.models.accel.estimator import GeometryError, geometry_figures
@@ -86,13 +86,14 @@ def _cutoff(rec, settings):
     """(cutoff Hz or None, readings' band Hz, warnings) for the recording and the settings."""
     rate = rec.rate_hz
     ceiling = 0.5 * rate / (PRE_FACTOR * 1.25)
-    band = round(readings_band(rec.readings, rate)[0], 6)
+    edge = readings_band(rec.readings, rate)[0]
+    band = round(edge, 6)
     asked = settings.cutoff_hz
     warnings = []
     if asked == AUTO:
         if rec.form == "states":
             return None, band, warnings
-        cutoff, _ = choose_cutoff(rec.readings, rate, ceiling)
+        cutoff = cutoff_for(edge, ceiling)
         if band > cutoff + 1e-6:
             warnings.append(f"the readings carry motion up to {band:.3g} Hz, above the highest cutoff "
                             f"{cutoff:.3g} Hz this rate allows ({rate:g} Hz): record at a higher rate")
@@ -146,8 +147,7 @@ def _fit_rms(position, quaternion, readings, rate, cutoff, gravity):
     step = max(1, int(rate // (SAMPLES_PER_PERIOD * cutoff)))
     states = from_poses(position, quaternion, rate, cutoff, gravity, step)
     xi = regressors(states.a - states.g_body, states.omega, states.alpha)
-    z = np.column_stack([lowpass(readings[:, j].astype(float), rate, cutoff)[::step]
-                         for j in range(readings.shape[1])])
+    z = smooth_columns(readings, rate, cutoff, step)
     edge = EDGE_PERIODS * edge_samples(rate / step, cutoff)
     xi, z = xi[edge:-edge], z[edge:-edge]
     design = np.column_stack([xi, np.ones(len(xi))])
@@ -219,15 +219,12 @@ def _prepare(rec, settings):
                                                                   states.g_body)))
     xi = np.ascontiguousarray(xi[keep])
     noise = None if mocap is None else np.ascontiguousarray(mocap[0][keep])
-    n = rec.readings.shape[1]
-    z = np.empty((len(states.a), n))
-    for j in range(n):                          # one column at a time keeps the memory small
-        col = rec.readings[:, j].astype(float)
-        if pre is not None:                     # the poses' first low-pass, then the cutoff's, as the regressors
-            col = lowpass(lowpass(col, rate, pre)[::step], kept_rate, cutoff)
-        elif cutoff:
-            col = lowpass(col, rate, cutoff)[::step]
-        z[:, j] = col[keep]
+    z = rec.readings                            # filtered a block of columns at a time (small temporaries)
+    if pre is not None:                         # the poses' first low-pass, then the cutoff's, as the regressors
+        z = smooth_columns(smooth_columns(z, rate, pre, step), kept_rate, cutoff)
+    elif cutoff:
+        z = smooth_columns(z, rate, cutoff, step)
+    z = np.ascontiguousarray(z[keep], dtype=float)
     chosen = ("the readings' band (10 dB over their noise floor), rounded up" if settings.cutoff_hz == AUTO and cutoff
               else "none: the states form taken as given" if cutoff is None else "given (--cutoff-hz)")
     processing = {"rate_hz": rate, "states": how, "cutoff_hz": cutoff, "cutoff_from": chosen, "readings_band_hz": band,

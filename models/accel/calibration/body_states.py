@@ -24,6 +24,8 @@ an acceleration noise of about s_x sqrt(2 (2 pi)^4 fc^5 / (5 fs)) (0.05 m/s^2 fo
 0.1 mm, fc 10 Hz, 200 Hz); the same factor turns attitude noise (rad) into alpha noise.
 """
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.signal import butter, sosfiltfilt
 
@@ -34,12 +36,19 @@ from bioflight.models.accel.trajectory import BodyStates
 __all__ = ["lowpass", "smooth_columns", "derivative", "from_poses", "edge_samples", "noise_gain",
            "filtered_regressors", "PRE_FACTOR"]
 
+@lru_cache(maxsize=64)
+def _butter_sos(order, cutoff_hz, rate_hz):
+    """The filter's second-order sections, designed once per (order, cutoff, rate): a calibration
+    filters hundreds of columns with a handful of filters."""
+    return butter(order, cutoff_hz, fs=rate_hz, output="sos")
+
+
 def lowpass(x, rate_hz, cutoff_hz, order=4):
     """Zero-phase Butterworth low-pass along axis 0 (float64 result)."""
     if not 0 < cutoff_hz < 0.5 * rate_hz:
         raise ValueError(f"smoothing cutoff {cutoff_hz:g} Hz: must lie between 0 and half the sampling rate "
                          f"({0.5 * rate_hz:g} Hz)")
-    sos = butter(order, cutoff_hz, fs=rate_hz, output="sos")
+    sos = _butter_sos(int(order), float(cutoff_hz), float(rate_hz)).copy()      # the cached design stays untouched
     return sosfiltfilt(sos, np.asarray(x, dtype=float), axis=0)
 
 
@@ -62,12 +71,19 @@ def derivative(x, dt):
     return d
 
 
+#: Samples (rows times columns) :func:`smooth_columns` filters at once: the temporaries of a long
+#: recording stay small, a short one goes through in one call.
+BLOCK_SAMPLES = 1 << 18
+
+
 def smooth_columns(x, rate_hz, cutoff_hz, step=1):
-    """:func:`lowpass` column by column (small temporaries), then every ``step``-th sample."""
+    """:func:`lowpass` on blocks of columns (each column filtered on its own, as one call would),
+    then every ``step``-th sample."""
     x = np.asarray(x)
     out = np.empty((len(range(0, len(x), step)),) + x.shape[1:])
-    for j in range(x.shape[1]):
-        out[:, j] = lowpass(x[:, j], rate_hz, cutoff_hz)[::step]
+    block = max(1, BLOCK_SAMPLES // max(len(x), 1))
+    for j in range(0, x.shape[1], block):
+        out[:, j:j + block] = lowpass(x[:, j:j + block], rate_hz, cutoff_hz)[::step]
     return out
 
 

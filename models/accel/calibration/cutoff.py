@@ -14,7 +14,7 @@ iteration) and is rounded up to ``STEP_HZ``.
 import numpy as np
 from scipy.signal import welch
 
-__all__ = ["readings_band", "choose_cutoff", "SNR", "STEP_HZ", "MIN_CUTOFF_HZ", "SEGMENT_S"]
+__all__ = ["readings_band", "choose_cutoff", "cutoff_for", "SNR", "STEP_HZ", "MIN_CUTOFF_HZ", "SEGMENT_S"]
 
 #: Power over the noise floor that still counts as signal (10 dB).
 SNR = 10.0
@@ -24,6 +24,8 @@ STEP_HZ = 0.5
 MIN_CUTOFF_HZ = 2.0
 #: Welch segment length (s); 1/8 Hz resolution.
 SEGMENT_S = 8.0
+#: Samples (columns times rows) handed to one Welch call.
+BLOCK_SAMPLES = 1 << 18
 
 
 def readings_band(readings, rate_hz):
@@ -32,9 +34,10 @@ def readings_band(readings, rate_hz):
     k = len(z)
     nper = int(min(SEGMENT_S * rate_hz, max(16, k // 2)))
     total = None
-    for j in range(z.shape[1]):                  # one column at a time keeps the memory small
-        f, p = welch(z[:, j].astype(float), fs=rate_hz, nperseg=nper, detrend="linear")
-        total = p if total is None else total + p
+    block = max(1, BLOCK_SAMPLES // max(k, 1))   # columns at a time: the segments of a long recording stay small
+    for j in range(0, z.shape[1], block):
+        f, p = welch(z[:, j:j + block].astype(float), fs=rate_hz, nperseg=nper, detrend="linear", axis=0)
+        total = p.sum(axis=-1) if total is None else total + p.sum(axis=-1)
     mean = total / z.shape[1]
     floor = float(np.median(mean[f > rate_hz / 4]))
     above = np.flatnonzero((mean > SNR * floor) & (f < rate_hz / 4))
@@ -42,8 +45,13 @@ def readings_band(readings, rate_hz):
     return band, f, mean, floor
 
 
+def cutoff_for(band, ceiling_hz):
+    """The cutoff for a band edge (Hz): rounded up to STEP_HZ, within [MIN_CUTOFF_HZ, ceiling_hz]."""
+    cutoff = STEP_HZ * np.ceil(band / STEP_HZ - 1e-9)
+    return float(min(max(cutoff, MIN_CUTOFF_HZ), ceiling_hz))
+
+
 def choose_cutoff(readings, rate_hz, ceiling_hz):
     """(cutoff Hz, band Hz): the band rounded up to STEP_HZ, within [MIN_CUTOFF_HZ, ceiling_hz]."""
     band = readings_band(readings, rate_hz)[0]
-    cutoff = STEP_HZ * np.ceil(band / STEP_HZ - 1e-9)
-    return float(min(max(cutoff, MIN_CUTOFF_HZ), ceiling_hz)), band
+    return cutoff_for(band, ceiling_hz), band

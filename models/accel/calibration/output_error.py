@@ -61,13 +61,16 @@ def _jacobian(rho, xi):
 
 
 def _sandwich(jac, resid, max_lag):
+    """(J^T J)^-1 S (J^T J)^-1 with S = J^T A J, A the banded Toeplitz matrix of the weighted
+    autocovariance (A[t, t +- k] = w_k R(k), k <= L): every lag at once, A J as each column of J
+    convolved with the symmetric kernel w_|k| R(|k|)."""
     n = len(resid)
     info = jac.T @ jac
-    middle = (resid @ resid / n) * info
-    for lag in range(1, max_lag + 1):
-        r = resid[:-lag] @ resid[lag:] / n
-        cross = jac[:-lag].T @ jac[lag:]
-        middle += (1 - lag / (max_lag + 1)) * r * (cross + cross.T)
+    lags = min(max_lag, n - 1)
+    r = np.array([resid[:n - k] @ resid[k:] for k in range(lags + 1)]) / n
+    c = (1 - np.arange(lags + 1) / (max_lag + 1)) * r
+    kernel = np.concatenate([c[:0:-1], c])
+    middle = jac.T @ np.column_stack([np.convolve(col, kernel)[lags:lags + n] for col in jac.T])
     scale = np.sqrt(np.diag(info))
     if not np.all(scale > 0):
         return np.full(info.shape, np.inf)
