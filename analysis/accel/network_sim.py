@@ -8,8 +8,13 @@ ISL28208 summing rows with the E96 resistors of ``estimator_network``, VREF = VS
 accelerometers' own supply (ratiometric). The op-amps run from 5 V: the ISL28208's input
 range ends 1.8 V below its positive rail, so on 3 V it could not take VREF = 1.5 V.
 
-Drives: each chip's specific force along its own axes, in g, as PWL sources (time domain)
-or as the AC amplitudes of one state at a time (frequency domain).
+Drives: each chip's specific force along its own axes, in g, as piecewise-linear functions of
+time (time domain) or as the AC amplitudes of one state at a time (frequency domain). The time
+drives are B sources ``pwl(time, ...)``, not PWL voltage sources: every corner of a PWL source
+is a breakpoint after which ngspice restarts with a tenth of the step, so a drive sampled every
+millisecond made five time points per millisecond (10 000 for 2 s); the B sources leave the
+steps to the 1 ms limit and the truncation error (2 000), and the outputs move by under 1e-5 of
+the swing (a check's tolerance against numpy is 1e-4 of full scale).
 """
 
 from dataclasses import dataclass
@@ -144,8 +149,8 @@ def transient(bench, duration_s=2.0, rate_hz=1000.0, seed=10):
     drives = []
     for c in range(f_chip.shape[1]):
         for a, name in enumerate("xyz"):
-            pts = " ".join(f"{tt:.6g} {v:.8g}" for tt, v in zip(t, f_chip[:, c, a]))
-            drives.append(f"Vacc_{c}{name} {bench.drive(c, name)} 0 PWL({pts})")
+            pts = ", ".join(f"{tt:.6g}, {v:.8g}" for tt, v in zip(t, f_chip[:, c, a]))
+            drives.append(f"Bacc_{c}{name} {bench.drive(c, name)} 0 V = pwl(time, {pts})")
     outs = [f"v({n})" for n in bench.outputs]
     res, = run_deck(bench.deck(drives), [Analysis(f"tran {1 / rate_hz:.6g} {duration_s:.6g} 0 {1 / rate_hz:.6g}",
                                                   ["time", f"v({bench.ref})"] + outs)],
