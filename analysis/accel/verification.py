@@ -3,6 +3,8 @@
 import time
 from dataclasses import dataclass, field
 
+from threadpoolctl import threadpool_limits
+
 from bioflight.analysis.accel import checks, studies
 from bioflight.analysis.accel.board_study import board_study
 from bioflight.analysis.accel.estimator_network import network_design
@@ -31,7 +33,14 @@ class AccelResults:
 def accel_study(progress=None, quick=False):
     """Run the studies (about half a minute) and build the checks. ``progress`` prints a line per
     study; ``quick`` (for tests) runs smaller grids, fewer subsets and no cutoff sweep, with the
-    statistical tolerances following the sizes."""
+    statistical tolerances following the sizes. BLAS runs on one thread throughout: every matrix
+    here is small (36 x 12 at most, or K x 12 products), so a second thread only spins, and the
+    numbers do not depend on the machine's thread count."""
+    with threadpool_limits(1):
+        return _accel_study(progress, quick)
+
+
+def _accel_study(progress, quick):
     timings = {}
     size = dict(n_geometries=4, samples=1000) if quick else {}
 
