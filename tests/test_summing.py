@@ -54,3 +54,15 @@ def test_pods_rows_keep_the_rounding_small():
     for r in d.rows:
         kept = np.isfinite(r.e96.r_in)
         assert np.all(np.abs(r.realised[kept] / r.weights[kept] - 1) < 0.05)
+
+
+def test_many_drawn_networks_at_once_are_each_network_alone():
+    rng = np.random.default_rng(3)
+    nets = [summing.design(rng.normal(0, 1.5, 7), 47e3, r_max=5e5).rounded() for _ in range(2)]
+    for net in nets:                              # one row, its resistors drawn 1 % about their values
+        d = 1 + 0.01 * rng.uniform(-1, 1, (20, 10))
+        many = summing.weights_of_many(net.r_in * d[:, :7], net.positive, net.rf * d[:, 7], net.rg_p * d[:, 8],
+                                       net.rg_n * d[:, 9])
+        alone = [summing.weights_of(summing.Network(net.r_in * e[:7], net.positive, net.rf * e[7], net.rg_p * e[8],
+                                                    net.rg_n * e[9])) for e in d]
+        assert_allclose(many, alone, rtol=1e-12, atol=0)

@@ -128,9 +128,6 @@ def _deck(bench, refs, samples, first=0, nominal=False, rest=None):
     return "\n".join([bench.deck(drives), *nodesets, *ctl])
 
 
-_NUM = r"[-+0-9.eE]+"
-
-
 def _parse(stdout, expected, probes):
     """{run: (points, 7) array of the six outputs and the reference}; ``expected`` the run numbers."""
     out, run, rows = {}, None, []
@@ -141,9 +138,11 @@ def _parse(stdout, expected, probes):
                 out[run] = np.array(rows)
             run, rows = int(words[1]), []
             continue
-        if run is not None and words and re.fullmatch(r"\d+", words[0]) and len(words) >= 9 \
-                and all(re.fullmatch(_NUM, w) for w in words[1:]):
-            rows.append([float(w) for w in words[2:9]])
+        if run is not None and len(words) >= 9 and words[0].isdigit():
+            try:
+                rows.append([float(w) for w in words[1:9]][1:])
+            except ValueError:                   # a line of words, not of numbers
+                continue
     if run is not None:
         out[run] = np.array(rows)
     bad = [k for k in expected if k not in out or out[k].shape != (probes, 7)]
@@ -234,18 +233,19 @@ def run(board, bench, runs=1000, seed=20150102, batches=None):
     design = bench.design
     y, ideal = probe_readings(design)
     spice = np.array([_errors(parsed[k], ideal) for k in range(runs)])
-    # numpy's run: the same drawn values through the general summing formula
+    # numpy's run: the same drawn values through the general summing formula, every run at once
     index = {r: i for i, r in enumerate(refs)}
+    inf = np.full(runs, np.inf)
+
+    def drawn(kind, row, axis=None):
+        ref = board.refs.get((kind, row, axis))
+        return samples[:, index[ref]] if ref is not None else inf
     num = np.zeros((runs, 6))
     for k, row in enumerate(design.rows):
         net = row.e96
-        for run_k in range(runs):
-            v = samples[run_k]
-
-            def pick(kind, axis=None, default=np.inf, row=row, v=v):
-                ref = board.refs.get((kind, row.name, axis))
-                return v[index[ref]] if ref is not None else default
-            r_in = np.array([pick("W", a) if np.isfinite(r) else np.inf for a, r in zip(design.labels, net.r_in)])
-            drawn = summing.Network(r_in, net.positive, pick("RF"), pick("RGP"), pick("RGN"))
-            num[run_k, k] = row_error(drawn, y, ideal[:, k])
+        r_in = np.column_stack([drawn("W", row.name, a) if np.isfinite(r) else inf
+                                for a, r in zip(design.labels, net.r_in)])
+        w = summing.weights_of_many(r_in, net.positive, drawn("RF", row.name), drawn("RGP", row.name),
+                                    drawn("RGN", row.name))
+        num[:, k] = np.abs(w @ y.T - ideal[:, k]).max(axis=1) / OUTPUT_SWING
     return MonteCarlo(refs, samples, spice, num, _errors(parsed[-1], ideal))

@@ -139,13 +139,15 @@ def network_design(seed=10, runs=1000, mass=MASS_KG, inertia=INERTIA_2_32, chips
     ideal = y @ np.array([r.weights for r in rows]).T
     real = y @ np.array([r.realised for r in rows]).T
     err_e96 = np.sqrt(np.mean((real - ideal) ** 2, axis=0)) / OUTPUT_SWING
+    # every run's draws at once, in the order one run after another would take them: per run and
+    # row, one uniform per input resistor, then the feedback and the two balance resistors
+    n = len(arr.labels)
+    u = TOLERANCE * rng.uniform(-1, 1, (runs, len(rows), n + 3))
     tol = np.zeros((runs, len(rows)))
-    for run in range(runs):
-        for k, r in enumerate(rows):
-            def jitter(x):
-                return x * (1 + TOLERANCE * rng.uniform(-1, 1, np.shape(x)))
-            net = summing.Network(jitter(r.e96.r_in), r.e96.positive, float(jitter(r.e96.rf)),
-                                  float(jitter(r.e96.rg_p)), float(jitter(r.e96.rg_n)))
-            tol[run, k] = np.sqrt(np.mean((y @ summing.weights_of(net) - ideal[:, k]) ** 2)) / OUTPUT_SWING
+    for k, r in enumerate(rows):
+        net, d = r.e96, 1 + u[:, k]
+        w = summing.weights_of_many(net.r_in * d[:, :n], net.positive, net.rf * d[:, n], net.rg_p * d[:, n + 1],
+                                    net.rg_n * d[:, n + 2])
+        tol[:, k] = np.sqrt(np.mean((y @ w.T - ideal[:, k:k + 1]) ** 2, axis=0)) / OUTPUT_SWING
     labels = axis_names(chips) if chips is not None else arr.labels
     return NetworkDesign(labels, arr, volts, em, scale, rows, err_e96, tol, dropped)

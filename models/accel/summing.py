@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["E96", "nearest_e96", "Network", "design", "weights_of"]
+__all__ = ["E96", "nearest_e96", "Network", "design", "weights_of", "weights_of_many"]
 
 E96 = np.array([1.00, 1.02, 1.05, 1.07, 1.10, 1.13, 1.15, 1.18, 1.21, 1.24, 1.27, 1.30, 1.33, 1.37, 1.40, 1.43,
                 1.47, 1.50, 1.54, 1.58, 1.62, 1.65, 1.69, 1.74, 1.78, 1.82, 1.87, 1.91, 1.96, 2.00, 2.05, 2.10,
@@ -87,3 +87,17 @@ def weights_of(net):
     gn = g[~net.positive].sum() + (1.0 / net.rg_n if np.isfinite(net.rg_n) else 0.0)
     out = np.where(net.positive, (1 + net.rf * gn) * g / gp if gp > 0 else 0.0, -net.rf * g)
     return out
+
+
+def weights_of_many(r_in, positive, rf, rg_p, rg_n):
+    """:func:`weights_of` for many drawn networks of one row at once: ``r_in`` (runs, n) (inf for an
+    input left out), ``positive`` (n,), ``rf``, ``rg_p``, ``rg_n`` (runs,) (inf: none); (runs, n)."""
+    r_in = np.asarray(r_in, dtype=float)
+    positive = np.asarray(positive, dtype=bool)
+    rf, rg_p, rg_n = (np.asarray(v, dtype=float) for v in (rf, rg_p, rg_n))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = np.where(np.isfinite(r_in), 1.0 / r_in, 0.0)
+        gp = g[:, positive].sum(axis=1) + np.where(np.isfinite(rg_p), 1.0 / rg_p, 0.0)
+        gn = g[:, ~positive].sum(axis=1) + np.where(np.isfinite(rg_n), 1.0 / rg_n, 0.0)
+        up = np.where(gp[:, None] > 0, (1 + rf * gn)[:, None] * g / gp[:, None], 0.0)
+    return np.where(positive, up, -rf[:, None] * g)
