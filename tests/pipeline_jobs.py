@@ -15,3 +15,7 @@ def where(x):
 def broken(name):
     from bioflight.analysis.tools.errors import BioflightError
     raise BioflightError(f"{name}: a study that fails")
+
+
+def add(x, base=0):
+    return base + x

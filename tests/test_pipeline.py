@@ -134,3 +134,27 @@ def test_state_space_systems_survive_the_trip_to_a_worker_and_the_cache():
             (system.input_labels, system.output_labels, system.state_labels)
         assert back.dt == system.dt
         np.testing.assert_allclose(back(1j * w), system(1j * w), rtol=1e-12)
+
+
+@pytest.mark.parametrize("n_workers", [1, 2])
+def test_a_study_that_needs_another_gets_its_result_and_its_key(private_cache, n_workers):
+    def pair(x):
+        first = _power(x)
+        second = Study("plus", "pipeline_jobs", "add", args=(1,), code=CODE, needs=(("base", first.title),))
+        return first, second
+    with Scheduler(n_workers) as s:
+        for study in pair(3):
+            s.submit(study)
+        assert s.result("plus") == 10 and s.result("power 3") == 9
+    with Scheduler(n_workers) as s:           # same inputs: both from the cache
+        for study in pair(3):
+            s.submit(study)
+        assert s.result("plus") == 10
+    assert all(hit for _, hit in s.summary().values())
+    with Scheduler(n_workers) as s:           # the needed study changed: so does the one that needs it
+        for study in pair(4):
+            s.submit(study)
+        assert s.result("plus") == 17
+    assert not any(hit for _, hit in s.summary().values())
+    with pytest.raises(ValueError, match="needs 'power 5', which was not submitted"), Scheduler(n_workers) as s:
+        s.submit(pair(5)[1])

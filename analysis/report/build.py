@@ -18,6 +18,7 @@ from pathlib import Path
 
 from bioflight.analysis.accel.board_geometry import PROJECT as ACCEL_PROJECT
 from bioflight.analysis.devices.isl28208 import params as opamp_params
+from bioflight.analysis.flight.all import GYRO_PART
 from bioflight.analysis.kicad import outputs as kicad_outputs
 from bioflight.analysis.ocellar.board import PROJECT
 from bioflight.analysis.ocellar.identification.checks import identification_checks
@@ -87,13 +88,15 @@ def _build(args, out):
             submit("identification", study_jobs.identification(progress, 1))   # ~20 s of CPU: one process
         if not getattr(args, "no_accel", False):
             submit("accel", study_jobs.accelerometers(progress, ACCEL_PROJECT.directory))
+        if not getattr(args, "no_flight", False):
+            submit("flight models", study_jobs.flight_models(progress))
 
         def dispatch(v, ctx):
             if not args.no_characterisation:
                 submit("characterisation", study_jobs.characterisation(
                     ctx.get("board_chain") or ctx.get("stage_chain"), progress))
             if not getattr(args, "no_flight", False):
-                submit("flight", study_jobs.flight(ctx.get("board_chain"), progress))
+                submit("flight board", study_jobs.flight_board(ctx.get("board_chain"), progress))
 
         def gather(v, ctx):           # in a fixed order, whichever study finished first
             if "identification" in title:
@@ -104,8 +107,10 @@ def _build(args, out):
                 if name in title:
                     found[name] = jobs.result(title[name])
                     v.checks += found[name].checks
-            if "flight" in title:
-                found["flight"], found["flight_timings"] = jobs.result(title["flight"])
+            if "flight board" in title:     # the board-free studies, then the board's, in the order of flight.all
+                (models, times), (board, board_times) = (jobs.result(title[k]) for k in ("flight models", "flight board"))
+                found["flight"] = {k: st for k, st in {**models, **board}.items() if k != GYRO_PART}
+                found["flight_timings"] = {**times, **board_times}
                 for _, checks in found["flight"].values():
                     v.checks += checks
         board_files = None if what_if else pool.submit(kicad_outputs.outputs, PROJECT, render=not args.no_render,

@@ -8,7 +8,8 @@ from pathlib import Path
 
 from bioflight.analysis.report.pipeline import Study
 
-__all__ = ["identification", "characterisation", "accelerometers", "flight", "run_accelerometers", "run_flight"]
+__all__ = ["identification", "characterisation", "accelerometers", "flight_models", "flight_board", "FLIGHT_MODELS",
+           "run_accelerometers", "run_flight_models", "run_flight_board"]
 
 _HERE = Path(__file__)
 
@@ -23,11 +24,19 @@ def run_accelerometers(progress=False):
     return accel_study(_printer(progress))
 
 
-def run_flight(chain, progress=False):
-    """``flight_studies`` on the ocellar board's ``chain``; returns (studies, seconds per study)."""
-    from bioflight.analysis.flight.all import flight_studies
+def run_flight_models(progress=False):
+    """``board_free_studies``: the flight studies that read no board; returns (studies, seconds per study)."""
+    from bioflight.analysis.flight.all import board_free_studies
     timings = {}
-    return flight_studies(chain=chain, say=_printer(progress), timings=timings), timings
+    return board_free_studies(say=_printer(progress), timings=timings), timings
+
+
+def run_flight_board(chain, progress=False, models=None):
+    """``board_studies`` on the ocellar board's ``chain``, given ``models`` (what
+    :func:`run_flight_models` returned); returns (studies, seconds per study)."""
+    from bioflight.analysis.flight.all import board_studies
+    timings = {}
+    return board_studies(chain, models[0], say=_printer(progress), timings=timings), timings
 
 
 def identification(progress, n_workers):
@@ -49,7 +58,17 @@ def accelerometers(progress, board_folder):
                  inputs=(Path(board_folder), _HERE), code=("bioflight.analysis.accel.verification",))
 
 
-def flight(chain, progress):
-    return Study("flight control: the 6-DOF model, the loops of ch. 4.2, the loops in ngspice (ch. 4)",
-                 __name__, "run_flight", args=(chain,), options=(("progress", progress),),
+FLIGHT_MODELS = "flight control: the 6-DOF model, the loops of ch. 4.2, the loops in ngspice (ch. 4)"
+
+
+def flight_models(progress):
+    """The flight studies that read no board (they stay cached across edits of the ocellar board)."""
+    return Study(FLIGHT_MODELS, __name__, "run_flight_models", options=(("progress", progress),),
                  inputs=(_HERE,), code=("bioflight.analysis.flight.all",))
+
+
+def flight_board(chain, progress):
+    """The ocellar board in the roll loop, and sampled: after :func:`flight_models`, whose gyro trials it takes."""
+    return Study("flight control: the ocellar board in the roll loop, analog and sampled (ch. 4, table 4.1)",
+                 __name__, "run_flight_board", args=(chain,), options=(("progress", progress),),
+                 inputs=(_HERE,), code=("bioflight.analysis.flight.all",), needs=(("models", FLIGHT_MODELS),))

@@ -21,7 +21,7 @@ import os
 import signal
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from importlib import metadata
 from multiprocessing import get_context
@@ -54,7 +54,9 @@ class Study:
     (importable, so a worker can run it). ``args`` and ``inputs`` (text, numbers, Paths of files or
     folders it reads) are in the cache key; ``options`` are not, so they must not change the
     result (progress lines, a worker count); ``cache`` False runs it every time. ``code`` names
-    the modules whose source is the study's code version when ``module`` is only a wrapper."""
+    the modules whose source is the study's code version when ``module`` is only a wrapper.
+    ``needs`` are (keyword, title) pairs: the result of the study ``title`` (submitted before) is
+    passed as that keyword, and its cache key goes into this one's."""
     title: str
     module: str
     name: str
@@ -63,6 +65,7 @@ class Study:
     options: tuple = ()
     cache: bool = True
     code: tuple = ()
+    needs: tuple = ()
 
     @property
     def code_modules(self):
@@ -79,11 +82,11 @@ def versions():
     return sorted(tool_versions().items()) + [("slycot", slycot)]
 
 
-def study_key(study, tools):
+def study_key(study, tools, needed=()):
     """The digest a study's cache entry is stored under (see the module's docstring); ``tools``
-    is :func:`versions`."""
+    is :func:`versions`, ``needed`` the keys of the studies whose results it is given."""
     return cache.digest("study", study.module, study.name, study.args, *study.inputs,
-                        *cache.source_closure(*study.code_modules), SPICE_DIR, tools)
+                        *cache.source_closure(*study.code_modules), SPICE_DIR, tools, *needed)
 
 
 def _ignore_interrupts():
@@ -142,35 +145,63 @@ class Scheduler:
             print(f"    {text}", file=sys.stderr, flush=True)
 
     def submit(self, study):
-        """Start ``study`` (or find it in the cache)."""
+        """Start ``study``, or find it in the cache; one that needs others' results starts when they
+        are done (which this object notices while it waits for any result)."""
         if study.title in self._entries:
             raise ValueError(f"Scheduler: a study named {study.title!r} was already submitted")
+        missing = [t for _, t in study.needs if t not in self._entries]
+        if missing:
+            raise ValueError(f"Scheduler: {study.title!r} needs {missing[0]!r}, which was not submitted before it")
         if self._tools is None:
             self._tools = versions()
-        key = study_key(study, self._tools) if study.cache else ""
+        needed = [self._entries[t].key for _, t in study.needs]
+        key = study_key(study, self._tools, needed) if study.cache and all(needed) else ""
         entry = _Entry(study, key)
         self._entries[study.title] = entry
-        hit = cache.load("study", key) if study.cache else None
+        hit = cache.load("study", key) if key else None
         if hit is not None:
             (entry.result, entry.seconds), entry.from_cache, entry.done = hit, True, True
             self._say(f"{study.title}: from the cache (nothing it depends on changed)")
-        elif self._pool is not None:
-            entry.future = self._pool.submit(_call, study.module, study.name, study.args, study.options)
+        else:
+            self._pump()
         return entry
+
+    def _options(self, study):
+        return tuple(study.options) + tuple((name, self._entries[t].result) for name, t in study.needs)
+
+    def _finish(self, entry, outcome):
+        entry.result, entry.seconds = outcome
+        entry.done = True
+        if entry.key:                # a study that needs an uncached one is not cached either
+            cache.store("study", entry.key, outcome)
+
+    def _pump(self):
+        """Record the studies that finished in a worker; start those whose needs are met."""
+        if self._pool is None:
+            return
+        for entry in self._entries.values():
+            if entry.future is not None and not entry.done and entry.future.done():
+                self._finish(entry, entry.future.result())
+        for entry in self._entries.values():
+            if entry.future is None and not entry.done and all(self._entries[t].done for _, t in entry.study.needs):
+                study = entry.study
+                entry.future = self._pool.submit(_call, study.module, study.name, study.args, self._options(study))
 
     def result(self, title):
         """The study's result (waits for it; a failure in the study is raised here)."""
         entry = self._entries[title]
-        if entry.done:
+        if self._pool is None:                   # one worker: run it here, after what it needs
+            if not entry.done:
+                for _, t in entry.study.needs:
+                    self.result(t)
+                study = entry.study
+                self._finish(entry, _call(study.module, study.name, study.args, self._options(study)))
             return entry.result
-        if entry.future is not None:
-            entry.result, entry.seconds = entry.future.result()
-        else:
-            entry.result, entry.seconds = _call(entry.study.module, entry.study.name, entry.study.args,
-                                                 entry.study.options)
-        entry.done = True
-        if entry.study.cache:
-            cache.store("study", entry.key, (entry.result, entry.seconds))
+        while not entry.done:
+            self._pump()
+            running = [e.future for e in self._entries.values() if e.future is not None and not e.done]
+            if not entry.done and running:
+                wait(running, return_when=FIRST_COMPLETED)
         return entry.result
 
     def summary(self):
