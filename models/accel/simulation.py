@@ -161,10 +161,12 @@ def _grid(ns, values, kind, n_geometries, samples, seed, snr=50.0, duration_s=10
             c = sub.measurement_matrix()
             rms = float(np.sqrt(np.sum(c * (c @ gram_x)) / (samples * n)))    # rms of y = C x
             sigma = rms / values if kind == "snr" else np.full(len(values), rms / snr)
-            m = estimator(c) if kind == "snr" else estimators(moved_matrices(sub, values, seed, g, i))
+            m_true = estimator(c)
+            m = m_true if kind == "snr" else estimators(moved_matrices(sub, values, seed, g, i))
             sq = _sums_of_squares(gram_x, a_all[:, :n], n_all[:, :n, :n], c, m, sigma)
             out[g, i] = np.sqrt(np.maximum(sq, 0.0) / (samples - 1))
-            bound[g, i] = np.sqrt(sigma[:, None] ** 2 * np.diag(crb(c, 1.0))[None, :])
+            # the bound sigma^2 (C^T C)^-1 = sigma^2 M M^T for the true C's M = pinv(C)
+            bound[g, i] = sigma[:, None] * np.sqrt(np.sum(m_true ** 2, axis=1))[None, :]
     return Grid(np.asarray(ns), values, out.mean(0), bound.mean(0), out.std(0, ddof=1),
                 (out / bound).mean(0), n_geometries, samples, out, bound)
 
