@@ -98,7 +98,7 @@ def _first_sentence(text):
         depth += (ch == "(") - (ch == ")")
         if ch in ".;" and depth == 0 and (k + 1 == len(text) or text[k + 1].isspace()):
             if not re.search(r"\b(figs?|cf|e\.g|i\.e|eq|ch|sec|p)\.$", text[:k + 1], re.I):
-                return text[:k + 1]
+                return text[:k] + "."
     return text
 
 
