@@ -130,7 +130,7 @@ def mc_checks(mc):
     for k, name in enumerate(OUTPUTS):
         out.append(bound_check(f"{PREFIX}.mc.{name}.p99", "(2.51)", p99[k], MATCH_FS, "of full scale",
                                stage="daughterboard", role="record",
-                               note=f"{len(mc.spice)} runs in one ngspice process, every resistor within its Spec "
+                               note=f"{len(mc.spice)} runs in ngspice, every resistor within its Spec "
                                     "tolerance; largest static error over the probe states"))
         out.append(absolute_check(f"{PREFIX}.mc.{name}.vs_numpy", "(2.51)", agree[k], 0.0, MC_AGREE_FS,
                                   "of full scale", stage="daughterboard",

@@ -1,4 +1,4 @@
-"""The daughterboard's tolerance Monte Carlo in one ngspice process: every
+"""The daughterboard's tolerance Monte Carlo in ngspice (concurrent batches of runs): every
 resistor of the exported netlist drawn within its Spec tolerance (N(0, tol/3) clipped at
 +-tol, as the ocellar board's), the static estimate error per run from a DC sweep over probe
 states, and numpy's prediction of the same run from the same resistor values.

@@ -39,7 +39,7 @@ def board_study(timed, quick=False):
     freq = timed("daughterboard in ngspice, frequency domain", lambda: network_sim.frequency_response(bench))
     noise = timed("daughterboard in ngspice, noise",
                   lambda: (board_checks.noise_density(bench), board_checks.expected_noise(bench)))
-    mc = timed("daughterboard tolerance Monte Carlo (one ngspice process)",
+    mc = timed("daughterboard tolerance Monte Carlo (ngspice batches)",
                lambda: board_mc.run(board, bench, runs=100 if quick else 1000))
     found = (kicad + [_netlist_check(bench, board)] + board_checks.weight_checks(board)
              + network_checks.network_checks(tran, freq, bench, prefix="accel_board.network", stage="daughterboard")
