@@ -19,7 +19,6 @@ split into batches that run as concurrent ngspice processes, so the result does 
 how many there are.
 """
 
-import re
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -27,7 +26,7 @@ import numpy as np
 
 from bioflight.analysis.accel import estimator_network as en
 from bioflight.analysis.accel.estimator_network import OUTPUT_SWING, row_error
-from bioflight.analysis.accel.network_sim import chip_forces
+from bioflight.analysis.accel.network_sim import chip_forces, nodesets, rest_nodes
 from bioflight.analysis.ocellar.robustness.tolerance import draw
 from bioflight.analysis.report.pipeline import workers
 from bioflight.analysis.tools.errors import SimulationError, ValueFormatError
@@ -72,42 +71,11 @@ def _drives(bench):
     return drives, len(forces)
 
 
-def _source_nodes(text):
-    """Nodes an ideal voltage source sets at the deck's top level (V, E, and B sources of V =)."""
-    out, depth = set(), 0
-    for line in text.splitlines():
-        words = line.split()
-        if not words:
-            continue
-        head = words[0].lower()
-        depth += head == ".subckt"
-        depth -= head == ".ends"
-        if depth == 0 and len(words) > 2 and (head[0] in "ve" or (head[0] == "b" and " v =" in line.lower())):
-            out.add(words[1].lower())
-    return out
-
-
-_VALUE = re.compile(r"^\s*(\S+)\s+=\s+([-+0-9.eE]+)\s*$")
-
-
 def rest_point(bench):
     """{node: volts} of the nominal board at rest (the sweep's first point), solved from ngspice's
-    own start: the board's nets, without the models' internal nodes (``xu20.xa.n1``), branch
-    currents, ground and the nodes an ideal source of the bench sets (a nodeset there, or on both
-    ends of a model's zero-volt current sense, fights the source and stalls Newton's method)."""
+    own start, for the runs' nodesets (:func:`network_sim.rest_nodes`: the board's nets only)."""
     drives, _ = _drives(bench)
-    deck = bench.deck(drives)
-    text = run_script(deck + "\n" + "\n".join([".control", "set numdgt=15", "op", "print all", "quit", ".endc",
-                                                ".end"]), "accel_board_mc_rest")
-    fixed = _source_nodes(deck) | {"0", "gnd"}
-    out = {}
-    for line in text.splitlines():
-        m = _VALUE.match(line)
-        if m and "." not in m.group(1) and "#" not in m.group(1) and m.group(1).lower() not in fixed:
-            out[m.group(1).lower()] = float(m.group(2))
-    if not out:
-        raise SimulationError("accel_board_mc_rest: ngspice printed no node voltages for the board at rest")
-    return out
+    return rest_nodes(bench.deck(drives), "accel_board_mc_rest")
 
 
 def _deck(bench, refs, samples, first=0, nominal=False, rest=None):
@@ -115,7 +83,6 @@ def _deck(bench, refs, samples, first=0, nominal=False, rest=None):
     ``rest`` (:func:`rest_point`) the nodesets every run starts from (None: ngspice's own start)."""
     drives, points = _drives(bench)
     outs = " ".join(f"v({o})" for o in bench.outputs) + f" v({bench.ref})"
-    nodesets = [f".nodeset v({n})={v:.15g}" for n, v in (rest or {}).items()]
     ctl = [".control", "set numdgt=12", "set width=400", f"save {outs}"]
     sweep = f"dc VSW 0 {points - 1} 1"
     if nominal:
@@ -125,7 +92,7 @@ def _deck(bench, refs, samples, first=0, nominal=False, rest=None):
         ctl += [f"alter {ref} = {value:.9g}" for ref, value in zip(refs, row)]
         ctl += [sweep, f"print {outs}", "destroy all"]
     ctl += ["quit", ".endc", ".end"]
-    return "\n".join([bench.deck(drives), *nodesets, *ctl])
+    return "\n".join([bench.deck(drives), *nodesets(rest or {}), *ctl])
 
 
 def _parse(stdout, expected, probes):

@@ -17,6 +17,7 @@ steps to the 1 ms limit and the truncation error (2 000), and the outputs move b
 the swing (a check's tolerance against numpy is 1e-4 of full scale).
 """
 
+import re
 from dataclasses import dataclass
 from functools import partial
 
@@ -25,8 +26,9 @@ from scipy import signal
 
 from bioflight.analysis.accel.estimator_network import FULL_SCALE, OUTPUTS
 from bioflight.analysis.devices.benches import ADXL_LIB, ISL_LIB, header
+from bioflight.analysis.tools.errors import SimulationError
 from bioflight.analysis.tools.libparams import subckt_params
-from bioflight.analysis.tools.ngspice import Analysis, run_deck, vector
+from bioflight.analysis.tools.ngspice import Analysis, run_deck, run_script, vector
 from bioflight.models.accel.inertia import INERTIA_2_32, MASS_KG, force_torque
 from bioflight.models.accel.kinematics import G0, STATES, point_matrix, specific_state
 from bioflight.models.accel.trajectory import hand_motion
@@ -171,22 +173,75 @@ def transient(bench, duration_s=2.0, rate_hz=1000.0, seed=10):
                      FULL_SCALE.copy(), centred(y_f @ realised.T))
 
 
+_VALUE = re.compile(r"^\s*(\S+)\s+=\s+([-+0-9.eE]+)\s*$")
+
+
+def source_nodes(text):
+    """Nodes an ideal voltage source sets at the deck's top level (V, E, and B sources of V =)."""
+    out, depth = set(), 0
+    for line in text.splitlines():
+        words = line.split()
+        if not words:
+            continue
+        head = words[0].lower()
+        depth += head == ".subckt"
+        depth -= head == ".ends"
+        if depth == 0 and len(words) > 2 and (head[0] in "ve" or (head[0] == "b" and " v =" in line.lower())):
+            out.add(words[1].lower())
+    return out
+
+
+def rest_nodes(deck, name):
+    """{node: volts} of ``deck``'s operating point, solved from ngspice's own start, for nodesets
+    that start later analyses of the same circuit there: the board's nets only, without the models'
+    internal nodes (``xu20.xa.n1``), branch currents, ground and the nodes an ideal source sets (a
+    nodeset there, or on both ends of a model's zero-volt current sense, fights the source and
+    stalls Newton's method)."""
+    text = run_script(deck + "\n" + "\n".join([".control", "set numdgt=15", "op", "print all", "quit", ".endc",
+                                                ".end"]), name)
+    fixed = source_nodes(deck) | {"0", "gnd"}
+    out = {}
+    for line in text.splitlines():
+        m = _VALUE.match(line)
+        if m and "." not in m.group(1) and "#" not in m.group(1) and m.group(1).lower() not in fixed:
+            out[m.group(1).lower()] = float(m.group(2))
+    if not out:
+        raise SimulationError(f"{name}: ngspice printed no node voltages for the operating point")
+    return out
+
+
+def nodesets(rest):
+    """``.nodeset`` lines for :func:`rest_nodes`."""
+    return [f".nodeset v({n})={v:.15g}" for n, v in rest.items()]
+
+
 def frequency_response(bench, omegas=(10.0, 100.0)):
     """Gain and phase of the network against the static E M, one state at a time:
-    {state: (output it drives most, gain ratio (len(omegas),), phase deg (len(omegas),))}."""
+    {state: (output it drives most, gain ratio (len(omegas),), phase deg (len(omegas),))}.
+    One ngspice process: the states' AC amplitudes are set by ``alter`` before each analysis, and
+    each analysis' operating point (the same rest point every time) starts from :func:`rest_nodes`."""
     design = bench.design
     freqs = np.asarray(omegas, dtype=float) / (2 * np.pi)
     outs = [f"v({n})" for n in bench.outputs]
-    out = {}
-    for state in ("ax", "ay", "az", "pdot", "qdot", "rdot"):
+    chips = len(design.labels) // 3
+    names = [f"Vacc_{c}{n}" for c in range(chips) for n in "xyz"]
+    deck = bench.deck([f"{v} {bench.drive(c, n)} 0 DC 0 AC 0" for v, (c, n) in
+                       zip(names, [(c, n) for c in range(chips) for n in "xyz"])])
+    tag = bench.name.replace(" ", "_")
+    circuit = "\n".join([deck, *nodesets(rest_nodes(deck, f"{tag}_ac_rest"))])
+    states = ("ax", "ay", "az", "pdot", "qdot", "rdot")
+    forces, analyses = [], []
+    for state in states:
         x = np.zeros(12)
         x[STATES.index(state)] = 1.0
         f_chip = chip_forces(design, x)
-        drives = [f"Vacc_{c}{n} {bench.drive(c, n)} 0 DC 0 AC {f_chip[c, a]:.10g}" for c in range(len(f_chip))
-                  for a, n in enumerate("xyz")]
-        res, = run_deck(bench.deck(drives), [Analysis(f"ac dec 40 {freqs.min() / 2:.6g} {freqs.max() * 2:.6g}",
-                                                      ["frequency"] + outs)],
-                        name=f"{bench.name.replace(' ', '_')}_ac_{state}")
+        forces.append(f_chip)
+        alters = [f"alter @{v.lower()}[acmag] = {f:.10g}" for v, f in zip(names, f_chip.reshape(-1))]
+        analyses.append(Analysis(f"ac dec 40 {freqs.min() / 2:.6g} {freqs.max() * 2:.6g}", ["frequency"] + outs,
+                                 prelude=alters))
+    results = run_deck(circuit, analyses, name=f"{tag}_ac")
+    out = {}
+    for state, f_chip, res in zip(states, forces, results):
         f = np.real(res["frequency"])
         ideal = design.scale * (design.em @ (design.volts_per_ms2 * G0 * f_chip.reshape(-1)))
         k = first_largest(np.abs(ideal))               # near-equal outputs: the first in OUTPUTS
