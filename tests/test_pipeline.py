@@ -158,3 +158,17 @@ def test_a_study_that_needs_another_gets_its_result_and_its_key(private_cache, n
     assert not any(hit for _, hit in s.summary().values())
     with pytest.raises(ValueError, match="needs 'power 5', which was not submitted"), Scheduler(n_workers) as s:
         s.submit(pair(5)[1])
+
+
+def test_a_time_response_keeps_its_signal_names_through_pickle():
+    import pickle
+
+    import control as ct
+    import numpy as np
+
+    plant = ct.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]], inputs="u", outputs="y", states="x")
+    response = ct.step_response(plant, np.linspace(0, 5, 11))
+    back = pickle.loads(pickle.dumps(response))
+    np.testing.assert_array_equal(back.outputs, response.outputs)
+    assert back.outputs.signal_labels == response.outputs.signal_labels
+    np.testing.assert_array_equal(back.states["x"], response.states["x"])

@@ -9,14 +9,19 @@ interconnection of linear systems (``LinearICSystem``, what ``ct.interconnect`` 
 back as the plain ``StateSpace`` of the same matrices and labels: the same system, without the
 record of the parts it was built from (nothing here reads that record after a study). Importing
 this module registers both (``tools.cache`` does).
+
+A time response's signals (``control.iosys.NamedSignal``, an ndarray with signal and trace labels)
+pickle as plain arrays and lose their labels, after which indexing them by name fails; they are
+rebuilt with their labels too.
 """
 
 import copyreg
 import warnings
 
 import control as ct
+import numpy as np
 
-__all__ = ["rebuild_state_space"]
+__all__ = ["rebuild_state_space", "rebuild_named_signal"]
 
 
 def rebuild_state_space(A, B, C, D, dt, name, inputs, outputs, states):
@@ -32,5 +37,18 @@ def _reduce_state_space(sys):
                                  list(sys.output_labels), list(sys.state_labels))
 
 
+def rebuild_named_signal(values, signal_labels, trace_labels, data_shape):
+    """The labelled signal ``_reduce_named_signal`` took apart."""
+    signal = ct.iosys.NamedSignal(values, signal_labels, trace_labels)
+    signal.data_shape = data_shape
+    return signal
+
+
+def _reduce_named_signal(signal):
+    return rebuild_named_signal, (np.asarray(signal), getattr(signal, "signal_labels", None),
+                                  getattr(signal, "trace_labels", None), getattr(signal, "data_shape", signal.shape))
+
+
 for _kind in (ct.StateSpace, ct.statesp.LinearICSystem):
     copyreg.pickle(_kind, _reduce_state_space)
+copyreg.pickle(ct.iosys.NamedSignal, _reduce_named_signal)
