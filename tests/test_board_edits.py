@@ -47,7 +47,8 @@ def test_bandpass_resistor_edited_on_all_channels(project_copy, board_chain):
         assert characteristic_frequencies(edited.stage(ch))["wL"] == pytest.approx(1 / (new * edited.stage(ch).cf))
     assert_all_pass(all_chain_checks(edited))
     # the simulation moved with the schematic, not only the expectation
-    w, h = bandpass_checks.measure_in_chain(edited, "fwd").w, bandpass_checks.measure_in_chain(edited, "fwd").h
+    fwd = bandpass_checks.measure_in_chain(edited, "fwd")
+    w, h = fwd.w, fwd.h
     before = response(board_chain.stage("fwd"), w)
     assert np.max(np.abs(20 * np.log10(np.abs(h / before)))) > 3.0
 
