@@ -26,26 +26,32 @@ def test_the_pulse_reduction_is_near_the_algebraic_half(honest):
     assert red["Mp"] == pytest.approx(100 * (1 - fafb.disturbance_fraction(lat.lateral())), abs=10)
 
 
-def _broken(channel, factor):
-    """The library with K_i's entry for ``channel`` (0: vdot, 1: pdot) scaled in fafb_inner and its lagged twin."""
+def _broken(channel, factor, case):
+    """The library with K_i's entry for ``channel`` (0: vdot, 1: pdot) scaled in fafb_inner and its lagged twin,
+    every loop simulated with the one input ``case`` whose checks the test reads."""
     ki = fafb.gain(lat.lateral())[0][channel]
     text = netlists.library()
     broken = text.replace(netlists._num(ki), netlists._num(factor * ki))
     assert broken != text
-    return verdicts(study.spice_fafb_checks(study.spice_fafb_study(library=broken)))
+    return verdicts(study.spice_fafb_checks(study.spice_fafb_study(library=broken, cases=(case,))))
 
 
 def test_a_wrong_inner_gain_in_the_netlist_fails():
-    v = _broken(1, 1.5)
+    v = _broken(1, 1.5, "pulse")
     assert not v["flight.spice.fafb.fafb.pulse"] and not v["flight.spice.fafb.fafb_lag.pulse"]
     assert not v["flight.spice.fafb.table_4_4.Mp"]
     assert v["flight.spice.fafb.nominal.pulse"]
 
 
 def test_a_wrong_inner_gain_also_fails_the_gust_and_the_norms():
-    v = _broken(0, 3.0)
+    v = _broken(0, 3.0, "gust")
     assert not v["flight.spice.fafb.fafb.gust"] and not v["flight.spice.fafb.fafb_lag.gust"]
     assert v["flight.spice.fafb.nominal.gust"]
+
+
+def test_an_unknown_input_is_refused():
+    with pytest.raises(ValueError, match="unknown cases"):
+        study.spice_fafb_study(cases=("step",))
 
 
 def test_gust_reductions_off_by_a_tenth_fail(honest):

@@ -34,10 +34,11 @@ def test_the_netlist_holds_the_models_numbers():
 
 def test_a_wrong_coefficient_fails_the_roll_checks(honest):
     """G_A's constant term 710 -> 700 in the netlist alone: the roll plant and loop part from python-control,
-    and the library is no longer what the models write."""
+    and the library is no longer what the models write (only the cases read here are simulated)."""
     broken = netlists.library().replace("Gxa4_xa1 0 xa4 xa1 0 -710", "Gxa4_xa1 0 xa4 xa1 0 -700")
     assert broken != netlists.library()
-    found = study.spice_loop_checks(study.spice_loop_study(library=broken))
+    cases = (("roll", "step"), ("roll", "impulse"), ("roll", "ac"), ("lateral", "step"))
+    found = study.spice_loop_checks(study.spice_loop_study(library=broken, cases=cases))
     v = verdicts(found)
     assert not v["flight.spice.library_current"]
     assert {c.name for c in found if c.role != "check"} == {"flight.spice.library_current"}     # a record
@@ -47,7 +48,8 @@ def test_a_wrong_coefficient_fails_the_roll_checks(honest):
 
 def test_a_wrong_law_fails_the_lateral_checks():
     broken = netlists.library().replace(f"{netlists._num(0.15)}*(", f"{netlists._num(0.16)}*(")
-    v = verdicts(study.spice_loop_checks(study.spice_loop_study(library=broken)))
+    cases = (("lateral", "step"), ("roll", "step"), ("lateral", "ac"))
+    v = verdicts(study.spice_loop_checks(study.spice_loop_study(library=broken, cases=cases)))
     assert not v["flight.spice.lateral.step"] and not v["flight.spice.roll.step"]
     assert v["flight.spice.lateral.ac"]                  # the open plant has no law in it
 
@@ -56,12 +58,24 @@ def test_a_stale_library_fails_and_a_missing_one_is_refused(honest, tmp_path, mo
     stale = tmp_path / "flight.lib"
     stale.write_text(netlists.library().replace("0.0184", "0.0185"))
     monkeypatch.setattr(netlists, "LIBRARY", stale)
-    v = verdicts(study.spice_loop_checks(study.spice_loop_study()))
+    v = verdicts(study.spice_loop_checks(study.spice_loop_study(cases=(("lateral", "impulse"),))))
     assert not v["flight.spice.library_current"] and not v["flight.spice.lateral.impulse"]
     monkeypatch.setattr(netlists, "LIBRARY", tmp_path / "none.lib")
     from bioflight.analysis.tools.errors import BioflightError
     with pytest.raises(BioflightError, match="none.lib: missing"):
         study.spice_loop_study()
+
+
+def test_some_cases_alone_are_those_checks_of_the_whole_study(honest):
+    """The AC cases alone (no transient) give the whole study's AC and currency checks, the same numbers;
+    an unknown case is refused."""
+    whole = {c.name: c.measured for c in study.spice_loop_checks(honest)}
+    alone = {c.name: c.measured for c in study.spice_loop_checks(
+        study.spice_loop_study(cases=(("roll", "ac"), ("lateral", "ac"))))}
+    assert alone == {n: whole[n] for n in ("flight.spice.roll.ac", "flight.spice.lateral.ac",
+                                           "flight.spice.library_current")}
+    with pytest.raises(ValueError, match="unknown cases"):
+        study.spice_loop_study(cases=(("roll", "ramp"),))
 
 
 def test_the_committed_library_is_current():

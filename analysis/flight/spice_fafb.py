@@ -21,7 +21,8 @@ from bioflight.analysis.tools.checks import absolute_check, bound_check, versus_
 from bioflight.models.flight import fafb
 from bioflight.models.flight import lateral as lat
 
-__all__ = ["PULSE_S", "EDGE_S", "LOOPS", "SpiceFafbStudy", "spice_fafb_study", "spice_fafb_checks", "reduction"]
+__all__ = ["PULSE_S", "EDGE_S", "LOOPS", "CASES", "SpiceFafbStudy", "spice_fafb_study", "spice_fafb_checks",
+           "reduction"]
 
 PULSE_S = 0.01
 EDGE_S = 0.001
@@ -77,8 +78,16 @@ def reduction(nominal, other, t):
     return percent_reduction(_metrics(nominal[ok], t[ok]), _metrics(other[ok], t[ok]))
 
 
-def spice_fafb_study(library=None, model=None):
-    """``library`` replaces the committed netlist text (tests)."""
+#: the two inputs every loop is simulated with: table 4.4's actuator pulse and table 4.5's gust
+CASES = ("pulse", "gust")
+
+
+def spice_fafb_study(library=None, model=None, cases=CASES):
+    """``library`` replaces the committed netlist text (tests); ``cases``, a subset of :data:`CASES`,
+    simulates only those inputs in each loop (a test of one input's checks; the report runs both)."""
+    unknown = set(cases) - set(CASES)
+    if unknown:
+        raise ValueError(f"spice_fafb_study: unknown cases {sorted(unknown)}; expected a subset of {CASES}")
     model = model or lat.lateral()
     lib = library if library is not None else committed_library()
     dt = 5e-4
@@ -88,6 +97,8 @@ def spice_fafb_study(library=None, model=None):
     for name, (inner, python_loop) in LOOPS.items():
         sys = python_loop(model)
         for case, channel, vec, row in (("pulse", 1, "v(phi)", 2), ("gust", 2, "v(y)", 3)):
+            if case not in cases:
+                continue
             deck = DECK.format(d_i=_pwl(pwl["pulse"]) if case == "pulse" else "0",
                                d_v=_pwl(pwl["gust"]) if case == "gust" else "0", inner=inner)
             sp[(name, case)] = transient_on("\n".join([lib, deck, OPTIONS]), [vec], t, f"{name}_{case}")[vec]
@@ -108,6 +119,8 @@ def spice_fafb_checks(st):
                                      "the gust") + f", {name.replace('_', ' ')} loop: ngspice's behavioural sources "
                                      "against python-control's closed loop, the same inputs"))
     for case, table in (("pulse", TABLE_4_4), ("gust", TABLE_4_5)):
+        if ("nominal", case) not in st.spice:
+            continue                                  # a study of the other input alone (tests)
         mine = reduction(st.spice[("nominal", case)], st.spice[("fafb", case)], st.t)
         ref = reduction(st.python[("nominal", case)], st.python[("fafb", case)], st.t)
         for key, text in table.items():

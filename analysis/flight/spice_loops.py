@@ -19,8 +19,8 @@ from bioflight.analysis.tools.ngspice import Analysis, run_deck
 from bioflight.models.flight import fafb, netlists, roll
 from bioflight.models.flight import lateral as lat
 
-__all__ = ["AGREE_PEAK", "T_END", "TMAX", "SpiceLoopStudy", "spice_loop_study", "spice_loop_checks", "peak_error",
-           "transient_on", "committed_library"]
+__all__ = ["AGREE_PEAK", "T_END", "TMAX", "CASES", "SpiceLoopStudy", "spice_loop_study", "spice_loop_checks",
+           "peak_error", "transient_on", "committed_library"]
 
 #: the agreement this project sets for ngspice against python-control: within 1e-4 of the peak
 AGREE_PEAK = 1e-4
@@ -81,9 +81,18 @@ def _ac(deck, vectors, name):
     return 2 * np.pi * np.real(res["frequency"]), {v: res[v] for v in vectors}
 
 
-def spice_loop_study(library=None, model=None):
+#: the (plant, case) pairs simulated, in the order of their checks
+CASES = (("roll", "step"), ("roll", "impulse"), ("lateral", "step"), ("lateral", "impulse"), ("roll", "ac"),
+         ("lateral", "ac"))
+
+
+def spice_loop_study(library=None, model=None, cases=CASES):
     """The committed spice/flight/flight.lib simulated; ``library`` replaces its text (tests), ``model``
-    the lateral model."""
+    the lateral model; ``cases``, a subset of :data:`CASES`, simulates only those (a test of some checks;
+    the report runs all). The library's currency is read whatever the cases."""
+    unknown = set(cases) - set(CASES)
+    if unknown:
+        raise ValueError(f"spice_loop_study: unknown cases {sorted(unknown)}; expected a subset of {CASES}")
     model = model or lat.lateral()
     lib = committed_library() if library is None else library
     current = lib == netlists.library()
@@ -92,38 +101,45 @@ def spice_loop_study(library=None, model=None):
     rl = roll.loop()
     step = "PWL(0 0 1u 1)"
     # roll: step in phi_r, impulse in d_i (G_A's last canonical state jumps to 1)
-    sp[("roll", "step")] = transient_on("\n".join([lib, ROLL_LOOP.format(phi_r=step), OPTIONS]), ["v(phi)"], t,
-                                 "roll_step")["v(phi)"]
-    py[("roll", "step")] = ct.step_response(rl.T, t).outputs
-    n = len(roll.GA_DEN) - 1
-    sp[("roll", "impulse")] = transient_on("\n".join([lib, ROLL_LOOP.format(phi_r="0"), f".ic v(x1.xa{n})=1", OPTIONS]),
-                                    ["v(phi)"], t, "roll_impulse")["v(phi)"]
-    py[("roll", "impulse")] = np.squeeze(ct.impulse_response(rl.S_i, t).outputs)
+    if ("roll", "step") in cases:
+        sp[("roll", "step")] = transient_on("\n".join([lib, ROLL_LOOP.format(phi_r=step), OPTIONS]), ["v(phi)"], t,
+                                            "roll_step")["v(phi)"]
+        py[("roll", "step")] = ct.step_response(rl.T, t).outputs
+    if ("roll", "impulse") in cases:
+        n = len(roll.GA_DEN) - 1
+        sp[("roll", "impulse")] = transient_on("\n".join([lib, ROLL_LOOP.format(phi_r="0"), f".ic v(x1.xa{n})=1",
+                                                          OPTIONS]), ["v(phi)"], t, "roll_impulse")["v(phi)"]
+        py[("roll", "impulse")] = np.squeeze(ct.impulse_response(rl.S_i, t).outputs)
     # lateral: the same two, all three states
     nominal = fafb.closed_loop(model, "nominal")
     states = ["v(v)", "v(p)", "v(phi)"]
-    out = transient_on("\n".join([lib, LATERAL_LOOP.format(phi_r=step), OPTIONS]), states, t, "lateral_step")
-    sp[("lateral", "step")] = np.array([out[v] for v in states])
-    py[("lateral", "step")] = np.squeeze(ct.step_response(nominal, t, input=0).outputs)[:3]
-    jump = " ".join(f"v(x1.{x})={float(model.B[i, 0]):.12g}" for i, x in enumerate(("xv", "xp", "xphi"))
-                    if model.B[i, 0] != 0.0)
-    out = transient_on("\n".join([lib, LATERAL_LOOP.format(phi_r="0"), f".ic {jump}", OPTIONS]), states, t,
-                "lateral_impulse")
-    sp[("lateral", "impulse")] = np.array([out[v] for v in states])
-    py[("lateral", "impulse")] = np.squeeze(ct.impulse_response(nominal, t, input=1).outputs)[:3]
+    if ("lateral", "step") in cases:
+        out = transient_on("\n".join([lib, LATERAL_LOOP.format(phi_r=step), OPTIONS]), states, t, "lateral_step")
+        sp[("lateral", "step")] = np.array([out[v] for v in states])
+        py[("lateral", "step")] = np.squeeze(ct.step_response(nominal, t, input=0).outputs)[:3]
+    if ("lateral", "impulse") in cases:
+        jump = " ".join(f"v(x1.{x})={float(model.B[i, 0]):.12g}" for i, x in enumerate(("xv", "xp", "xphi"))
+                        if model.B[i, 0] != 0.0)
+        out = transient_on("\n".join([lib, LATERAL_LOOP.format(phi_r="0"), f".ic {jump}", OPTIONS]), states, t,
+                           "lateral_impulse")
+        sp[("lateral", "impulse")] = np.array([out[v] for v in states])
+        py[("lateral", "impulse")] = np.squeeze(ct.impulse_response(nominal, t, input=1).outputs)[:3]
     # open plants' frequency responses (AC holds an unstable plant: it solves the linear system at each w)
-    w, res = _ac("\n".join([lib, "Vu u_tilde 0 dc 0 ac 1", "X1 u_tilde pdot p phi roll_plant"]), ["v(pdot)", "v(phi)"],
-                 "roll_ac")
-    sp[("roll", "ac")] = np.array([res["v(pdot)"], res["v(phi)"]])
-    ga = roll.actuator()
-    py[("roll", "ac")] = np.array([np.squeeze(ga(1j * w)), np.squeeze(ga(1j * w)) / (1j * w) ** 2])
-    outs = states + ["v(vdot)", "v(pdot)"]
-    w2, res = _ac("\n".join([lib, "Vu u 0 dc 0 ac 1", "Vdv d_v 0 0", "Vdp d_p 0 0",
-                             "X1 u d_v d_p v p phi vdot pdot lateral_plant"]), outs, "lateral_ac")
-    sp[("lateral", "ac")] = np.array([res[v] for v in outs])
-    x_u = np.squeeze(model.system()(1j * w2))[:, 0, :]                       # (3, n): the states per unit u
-    accel = lat.M @ (model.A @ x_u + model.B[:, :1])                         # M xdot = M (A x + B u) per unit u
-    py[("lateral", "ac")] = np.vstack([x_u, accel])
+    w = None
+    if ("roll", "ac") in cases:
+        w, res = _ac("\n".join([lib, "Vu u_tilde 0 dc 0 ac 1", "X1 u_tilde pdot p phi roll_plant"]),
+                     ["v(pdot)", "v(phi)"], "roll_ac")
+        sp[("roll", "ac")] = np.array([res["v(pdot)"], res["v(phi)"]])
+        ga = roll.actuator()
+        py[("roll", "ac")] = np.array([np.squeeze(ga(1j * w)), np.squeeze(ga(1j * w)) / (1j * w) ** 2])
+    if ("lateral", "ac") in cases:
+        outs = states + ["v(vdot)", "v(pdot)"]
+        w2, res = _ac("\n".join([lib, "Vu u 0 dc 0 ac 1", "Vdv d_v 0 0", "Vdp d_p 0 0",
+                                 "X1 u d_v d_p v p phi vdot pdot lateral_plant"]), outs, "lateral_ac")
+        sp[("lateral", "ac")] = np.array([res[v] for v in outs])
+        x_u = np.squeeze(model.system()(1j * w2))[:, 0, :]                   # (3, n): the states per unit u
+        accel = lat.M @ (model.A @ x_u + model.B[:, :1])                     # M xdot = M (A x + B u) per unit u
+        py[("lateral", "ac")] = np.vstack([x_u, accel])
     return SpiceLoopStudy(t, sp, py, w, current)
 
 
