@@ -83,10 +83,16 @@ def test_a_stable_undamped_loop_would_fail(honest):
 
 
 def test_the_gyro_part_is_the_same_on_one_worker_and_reads_no_board(gyro, tmp_path):
-    """The board-free trials do not depend on the worker count, and their deck holds no part of the board."""
-    one = ol.gyro_part(n_trials=2, workers=1)
-    for field in ("trials", "second", "quiet", "python"):
+    """The board-free trials do not depend on the worker count (nor on how many are drawn: each trial has
+    its own seed, so one trial on one worker is the first row of two on the default workers), and their
+    deck holds no part of the board."""
+    one = ol.gyro_part(n_trials=1, workers=1)
+    assert np.array_equal(one.trials, gyro.trials[:1])
+    for field in ("quiet", "python"):
         assert np.array_equal(getattr(one, field), getattr(gyro, field)), field
+    # the second route runs in the caller's thread whatever the workers; a batch of one trial sums in
+    # another order than a batch of two (test_the_second_route_side_by_side_is_each_trial_alone's bound)
+    assert np.allclose(one.second, gyro.second[:1], rtol=0, atol=1e-12 * np.max(np.abs(gyro.second[0])))
     text = ol.deck(None, "gyro", tmp_path / "noise.txt")
     assert "TSL14S" not in text and "Ascene" not in text and "XU1" not in text
 
