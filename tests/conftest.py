@@ -18,9 +18,9 @@ from bioflight.analysis.tools.paths import ROOT
 #: Size of the tests' tolerance Monte Carlo (the report runs 1000). Its checks and the tests
 #: on its samples state their tolerances in standard errors of N runs (4 for the median and
 #: spread of wo, 5 for each part's sampled spread), so they hold at any N; at 100 they still
-#: resolve a bias of wo of 0.9 % and a spread 35 % off that of sigma = tol/3 (a uniform draw
-#: over +-tol is 73 % off, sigma = tol/2 50 %), and every sampled board's flicker is checked
-#: against its own prediction.
+#: resolve a bias of wo's median of 0.9 %, a spread of wo 28 % and a part's spread 35 % off
+#: what sigma = tol/3 gives (a uniform draw over +-tol is 73 % off, sigma = tol/2 50 %), and
+#: every sampled board's flicker is checked against its own prediction.
 MC_RUNS = 100
 
 #: The xdist_group of the files whose tests take ``verification``.
