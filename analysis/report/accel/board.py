@@ -139,7 +139,7 @@ against {dig[0]:.0f}-{dig[1]:.0f} deg for the digital estimator of ch. 4.2.2.2 (
 of the ADXL335 noise through each axis' filter and weight; the op-amps and resistors add well under 1 %.</p>
 {_noise_table(*res.noise)}
 {checks_table(_pick(res.checks, "accel_board.noise"))}
-<h3>Tolerances: {len(res.mc.spice)} boards in one ngspice process</h3>
+<h3>Tolerances: {len(res.mc.spice)} boards in ngspice</h3>
 <p>Every resistor of the rows and the reference divider drawn within its Spec tolerance (N(0, tol/3) clipped at tol),
 <code>alter</code>ed in one ngspice run; each board's static error is the largest over rest and six probe states (each
 state alone, scaled to drive its output to full scale) of |estimate - E M y|, as a fraction of full scale. numpy

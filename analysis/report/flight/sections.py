@@ -307,9 +307,10 @@ def ocellar_loop_section(st, checks):
     words = {0: "", 1: " and one of the rankings", len(ranks): " and every ranking"}
     rank_text = words.get(n_rank, f" and {n_rank} of the {len(ranks)} rankings")
     s = st.setup
-    return f"""<p>Table 4.1's flights in ngspice: one deck holds the ocellar board's own exported netlist, the roll
-plant of <code>spice/flight/flight.lib</code> (G_A (4.60), G_P = 1/s^2) and the law, with the roll angle setting
-each photodiode's irradiance through the characterisation's scene table (an XSPICE <code>pwl</code> per photodiode).
+    return f"""<p>Table 4.1's flights in ngspice: for the ocelli D terms one deck holds the ocellar board's own exported
+netlist, the roll plant of <code>spice/flight/flight.lib</code> (G_A (4.60), G_P = 1/s^2) and the law, with the roll
+angle setting each photodiode's irradiance through the characterisation's scene table (an XSPICE <code>pwl</code> per
+photodiode); the gyro loop's deck holds the plant, the gyro model and the law alone, since it reads no board.
 The D term is the gyro model, the board's p_hat over its rate scale in this scene ({s.scale:.4g} V per rad/s: the
 characterisation's, "normalised" as ch. 4.1.1 says), or (4.1) with f_c = {damping.FC:g} and an optic-flow model that
 lags {damping.OF_LAG_DEG:g} deg at {damping.OF_LAG_OMEGA:g} rad/s (a first-order low-pass at
