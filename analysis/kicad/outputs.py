@@ -125,8 +125,13 @@ def _ibom(project, out, netlist):
         raise KicadError(f"the interactive BOM needs InteractiveHtmlBom {IBOM_VERSION} in the project's "
                          "environment; run `make setup`")
     site = str(Path(list(spec.submodule_search_locations)[0]).parent)
+    with tempfile.TemporaryDirectory(prefix="bioflight-ibom-") as config:   # a KiCad config of its own, removed after
+        return _run_ibom(project, out, netlist, site, config)
+
+
+def _run_ibom(project, out, netlist, site, config):
     env = dict(os.environ, INTERACTIVE_HTML_BOM_NO_DISPLAY="1", INTERACTIVE_HTML_BOM_CLI_MODE="1",
-               KICAD_CONFIG_HOME=os.environ.get("KICAD_CONFIG_HOME") or tempfile.mkdtemp(prefix="bioflight-ibom-"))
+               KICAD_CONFIG_HOME=os.environ.get("KICAD_CONFIG_HOME") or config)
     code = ("import sys; sys.path.append(sys.argv.pop(1)); "
             "from InteractiveHtmlBom.generate_interactive_bom import main; main()")
     args = ["/usr/bin/python3", "-c", code, site, "--no-browser", "--dest-dir", str(out),
