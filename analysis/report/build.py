@@ -22,7 +22,6 @@ from bioflight.analysis.flight.all import GYRO_PART
 from bioflight.analysis.kicad import outputs as kicad_outputs
 from bioflight.analysis.ocellar.board import PROJECT
 from bioflight.analysis.ocellar.identification.checks import identification_checks
-from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
 from bioflight.analysis.ocellar.verification import run
 from bioflight.analysis.report import jobs as study_jobs
 from bioflight.analysis.report.accel import sections as accel_sections
@@ -92,6 +91,8 @@ def _build(args, out):
             submit("flight models", study_jobs.flight_models(progress))
 
         def dispatch(v, ctx):
+            if not args.no_sensitivity:
+                submit("sensitivity", study_jobs.sensitivity(ctx["values_file"]))
             if not args.no_characterisation:
                 submit("characterisation", study_jobs.characterisation(
                     ctx.get("board_chain") or ctx.get("stage_chain"), progress))
@@ -103,6 +104,8 @@ def _build(args, out):
                 study = jobs.result(title["identification"])
                 found["identification"] = (study, identification_checks(study))
                 v.checks += found["identification"][1]
+            if "sensitivity" in title:
+                found["sensitivity"] = jobs.result(title["sensitivity"])
             for name in ("characterisation", "accel"):
                 if name in title:
                     found[name] = jobs.result(title[name])
@@ -123,12 +126,7 @@ def _build(args, out):
         if accel_files:
             found["accel_files"] = accel_files.result()
     found["studies"] = jobs.summary()
-    sens = []
-    if not args.no_sensitivity:
-        _say(args, "[+] sensitivity to the assumed op-amp figures ...")
-        vf = v.data["values_file"]
-        sens = [("GBW", bandpass_error_vs("GBW", [0.1e6, 0.2e6, 0.4e6, 1e6, 3e6], vf), opamp_params()["GBW"], "Hz"),
-                ("AOL", bandpass_error_vs("AOL", [1e4, 1e5, 1e6, 1e7], vf), opamp_params()["AOL"], "V/V")]
+    sens = found.get("sensitivity", [])
     doc = Document("Insect-inspired flight sensors: SPICE, KiCad and the models against the dissertation", v.checks,
                    tool_versions(),
                    intro=_intro(v))

@@ -142,7 +142,7 @@ class Document:
                            "compared_with_dissertation": n["compared"],
                            "differ_from_dissertation": n["differs"],
                            "differ_unexplained": n["unexplained"]},
-                "timings": self.timings, "checks": [c.as_record() for c in self.checks]}
+                "timings": self.timings, "cached": self.cached, "checks": [c.as_record() for c in self.checks]}
 
     def write(self, out_dir):
         """Write checks.json and the site into ``out_dir`` all at once; returns the paths of

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from bioflight.analysis.report.pipeline import Study
 
-__all__ = ["identification", "characterisation", "accelerometers", "flight_models", "flight_board", "FLIGHT_MODELS",
+__all__ = ["sensitivity", "run_sensitivity", "identification", "characterisation", "accelerometers", "flight_models", "flight_board", "FLIGHT_MODELS",
            "run_accelerometers", "run_flight_models", "run_flight_board"]
 
 _HERE = Path(__file__)
@@ -37,6 +37,27 @@ def run_flight_board(chain, progress=False, models=None):
     from bioflight.analysis.flight.all import board_studies
     timings = {}
     return board_studies(chain, models[0], say=_printer(progress), timings=timings), timings
+
+
+#: the op-amp figures the ISL28208 datasheet does not give, and the values each is swept over
+SWEEPS = (("GBW", (0.1e6, 0.2e6, 0.4e6, 1e6, 3e6), "Hz"), ("AOL", (1e4, 1e5, 1e6, 1e7), "V/V"))
+
+
+def run_sensitivity(values_file):
+    """The band-pass stage's error against (3.3) as each assumed op-amp figure is swept:
+    [(name, rows of ``bandpass_error_vs``, the assumed value, unit)]."""
+    from bioflight.analysis.devices.isl28208 import params
+    from bioflight.analysis.ocellar.sensitivity import bandpass_error_vs
+    assumed = params()
+    return [(name, bandpass_error_vs(name, list(values), values_file), assumed[name], unit)
+            for name, values, unit in SWEEPS]
+
+
+def sensitivity(values_file):
+    """The sweeps of :func:`run_sensitivity` on the stage netlists with ``values_file``'s values."""
+    return Study("sensitivity to the assumed op-amp figures (GBW, AOL)", __name__, "run_sensitivity",
+                 args=(str(values_file),), inputs=(Path(values_file), _HERE),
+                 code=("bioflight.analysis.ocellar.sensitivity", "bioflight.analysis.devices.isl28208"))
 
 
 def identification(progress, n_workers):
