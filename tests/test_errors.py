@@ -277,6 +277,8 @@ def test_simulate_names_an_unknown_analysis(capsys):
 
 _INTERRUPT_AT_IMPORT = '''
 import os, signal, sys
+# a shell's background job starts with Ctrl-C ignored, and so would this child: restore Python's handler
+signal.signal(signal.SIGINT, signal.default_int_handler)
 target = os.environ["BIOFLIGHT_TEST_INTERRUPT_AT"]
 class _Interrupt:
     def find_spec(self, name, path=None, target_module=None):

@@ -28,22 +28,17 @@ def _power(x, n=2, **kw):
 
 @pytest.mark.parametrize("n_workers", [1, 2])
 def test_results_follow_the_titles_not_the_finishing_order(private_cache, n_workers):
+    """...and two workers run the studies in other processes, one runs them here."""
     with Scheduler(n_workers) as s:
         for x in (7, 3, 5):
             s.submit(_power(x, cache=False))
+        s.submit(Study("where", "pipeline_jobs", "where", args=(1,), code=CODE, cache=False))
         got = {x: s.result(f"power {x}") for x in (5, 3, 7)}
+        pid = s.result("where")[1]
     assert got == {7: 49, 3: 9, 5: 25}
-    assert list(s.summary()) == ["power 7", "power 3", "power 5"]
+    assert list(s.summary()) == ["power 7", "power 3", "power 5", "where"]
     assert not any(hit for _, hit in s.summary().values())
-
-
-def test_two_workers_run_studies_in_other_processes(private_cache):
-    with Scheduler(2) as s:
-        s.submit(Study("where", "pipeline_jobs", "where", args=(1,), code=CODE, cache=False))
-        assert s.result("where")[1] != os.getpid()
-    with Scheduler(1) as s:
-        s.submit(Study("where", "pipeline_jobs", "where", args=(1,), code=CODE, cache=False))
-        assert s.result("where")[1] == os.getpid()
+    assert (pid == os.getpid()) == (n_workers == 1)
 
 
 def test_a_study_is_read_from_the_cache_only_when_its_key_is_unchanged(private_cache, tmp_path):
@@ -146,17 +141,18 @@ def test_a_study_that_needs_another_gets_its_result_and_its_key(private_cache, n
         for study in pair(3):
             s.submit(study)
         assert s.result("plus") == 10 and s.result("power 3") == 9
-    with Scheduler(n_workers) as s:           # same inputs: both from the cache
+    # the cache is the same whatever ran the study: one worker from here on (spawning costs seconds)
+    with Scheduler(1) as s:                   # same inputs: both from the cache
         for study in pair(3):
             s.submit(study)
         assert s.result("plus") == 10
     assert all(hit for _, hit in s.summary().values())
-    with Scheduler(n_workers) as s:           # the needed study changed: so does the one that needs it
+    with Scheduler(1) as s:                   # the needed study changed: so does the one that needs it
         for study in pair(4):
             s.submit(study)
         assert s.result("plus") == 17
     assert not any(hit for _, hit in s.summary().values())
-    with pytest.raises(ValueError, match="needs 'power 5', which was not submitted"), Scheduler(n_workers) as s:
+    with pytest.raises(ValueError, match="needs 'power 5', which was not submitted"), Scheduler(1) as s:
         s.submit(pair(5)[1])
 
 
