@@ -4,6 +4,7 @@ study imports), a failing study's own error, and a study's code found from its i
 
 import os
 
+import numpy as np
 import pytest
 
 from bioflight.analysis.report import jobs, pipeline
@@ -168,3 +169,15 @@ def test_a_time_response_keeps_its_signal_names_through_pickle():
     np.testing.assert_array_equal(back.outputs, response.outputs)
     assert back.outputs.signal_labels == response.outputs.signal_labels
     np.testing.assert_array_equal(back.states["x"], response.states["x"])
+
+
+def test_the_sensitivity_study_runs_as_the_report_submits_it(values_file):
+    """The job as the report builds it (its arguments as they cross to a worker): every swept value
+    gives a row, and the assumed figure it reports is the model library's."""
+    from bioflight.analysis.devices.isl28208 import params
+
+    study = jobs.sensitivity(values_file)
+    result, _ = pipeline._call(study.module, study.name, study.args, study.options)
+    assert [(name, [row[0] for row in rows], assumed) for name, rows, assumed, _ in result] == \
+        [(name, list(values), params()[name]) for name, values, _ in jobs.SWEEPS]
+    assert all(np.isfinite(row[1:]).all() for _, rows, _, _ in result for row in rows)

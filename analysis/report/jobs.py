@@ -56,7 +56,7 @@ def run_sensitivity(values_file):
 def sensitivity(values_file):
     """The sweeps of :func:`run_sensitivity` on the stage netlists with ``values_file``'s values."""
     return Study("sensitivity to the assumed op-amp figures (GBW, AOL)", __name__, "run_sensitivity",
-                 args=(str(values_file),), inputs=(Path(values_file), _HERE),
+                 args=(Path(values_file),), inputs=(Path(values_file), _HERE),
                  code=("bioflight.analysis.ocellar.sensitivity", "bioflight.analysis.devices.isl28208"))
 
 
