@@ -4,14 +4,9 @@ The chain of ch. 3.2 with the stepper motor replaced by a motion profile
 (``bioflight.models.motion``), the laboratory by the procedural scene
 (``bioflight.models.scene``) and the MPU-6000 by ``bioflight.models.gyro``:
 
-1. **Viewpoint.** The sensor sits at a fixed position, a few metres above the ground
-   in the most open clearing of ``make_scene(seed)`` (the point of a grid farthest
-   from every building footprint), heading north. Each photodiode is a ray bundle
-   (``ray_bundle(n_rays)``, 115 deg field, cosine response); its irradiance is
-   ``E = e_full * I`` (``analysis.conditions``), uW/cm^2.
-2. **Rendering.** Every motion of this study turns the sensor about one fixed
-   horizontal axis, so the attitude, and with it each photodiode's irradiance, is a
-   function of a single angle beta. The irradiance is therefore rendered once on a
+1-2. **Viewpoint and rendering** are ``viewpoint``'s: the sensor in the most open clearing of
+   ``make_scene(seed)``, each photodiode a ray bundle, and each single-axis motion's irradiance a
+   function of one angle beta, rendered once on a
    fine beta grid per axis (:class:`AxisTable`, 0.05 deg by default) and read by
    linear interpolation at the 1 kHz samples; a rotation about the opposite axis
    (azimuth + 180 deg) reuses the table with beta -> -beta. Motions that are not
