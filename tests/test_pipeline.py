@@ -181,3 +181,17 @@ def test_the_sensitivity_study_runs_as_the_report_submits_it(values_file):
     assert [(name, [row[0] for row in rows], assumed) for name, rows, assumed, _ in result] == \
         [(name, list(values), params()[name]) for name, values, _ in jobs.SWEEPS]
     assert all(np.isfinite(row[1:]).all() for _, rows, _, _ in result for row in rows)
+
+
+def test_a_wrapper_study_keys_on_the_wrapper_module_too(tmp_path, monkeypatch):
+    """A study whose ``module`` only wraps the code it names (``code``) is keyed on the wrapper's own
+    text as well: edit the wrapper and the key changes."""
+    wrapper = tmp_path / "wrapper_jobs.py"
+    wrapper.write_text("def run():\n    return 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    tools = pipeline.versions()
+    study = Study("wrapped", "wrapper_jobs", "run", code=CODE)
+    before = pipeline.study_key(study, tools)
+    assert pipeline.study_key(study, tools) == before
+    wrapper.write_text("def run():\n    return 2\n")
+    assert pipeline.study_key(study, tools) != before

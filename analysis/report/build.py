@@ -12,7 +12,6 @@ the tool versions -- so a run after a schematic edit repeats only what simulates
 """
 
 import datetime as _dt
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -44,11 +43,6 @@ __all__ = ["build_report"]
 #: the steps that start the studies on the ocellar circuit and wait for all of them
 _STUDY_STEPS = ("start the studies that simulate the ocellar circuit", "waiting for the long studies")
 
-def _say(args, text):
-    if not args.quiet:
-        print(text, file=sys.stderr, flush=True)
-
-
 def build_report(args):
     """Every check and the report; ``args`` are the command line's (see cli.py).
 
@@ -75,7 +69,7 @@ def build_report(args):
 
 def _build(args, out):
     """Run the ocellar steps here and the long studies beside them (``pipeline``), each from the
-    cache when nothing it depends on changed; then the sensitivity sweeps and the document."""
+    cache when nothing it depends on changed; then the document."""
     what_if = args.values is not None
     found, progress, title = {}, not args.quiet, {}
     with Scheduler(progress=progress) as jobs, ThreadPoolExecutor(max_workers=1) as pool:

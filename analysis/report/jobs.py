@@ -1,7 +1,7 @@
 """The report's long studies as :class:`pipeline.Study` jobs, and the small module-level wrappers a
 worker process calls (a study's own entry point takes a progress callable, which cannot cross
 into another process). Each wrapper's cache key is built from the code of the study it wraps
-(``code``), not from this module's imports."""
+(``code``) and this module's own text, not from all this module imports."""
 
 import sys
 from pathlib import Path
@@ -10,9 +10,6 @@ from bioflight.analysis.report.pipeline import Study
 
 __all__ = ["sensitivity", "run_sensitivity", "identification", "characterisation", "accelerometers", "flight_models", "flight_board", "FLIGHT_MODELS",
            "run_accelerometers", "run_flight_models", "run_flight_board"]
-
-_HERE = Path(__file__)
-
 
 def _printer(progress):
     return (lambda text: print(text, file=sys.stderr, flush=True)) if progress else None
@@ -31,7 +28,7 @@ def run_flight_models(progress=False):
     return board_free_studies(say=_printer(progress), timings=timings), timings
 
 
-def run_flight_board(chain, progress=False, models=None):
+def run_flight_board(chain, models, progress=False):
     """``board_studies`` on the ocellar board's ``chain``, given ``models`` (what
     :func:`run_flight_models` returned); returns (studies, seconds per study)."""
     from bioflight.analysis.flight.all import board_studies
@@ -56,7 +53,7 @@ def run_sensitivity(values_file):
 def sensitivity(values_file):
     """The sweeps of :func:`run_sensitivity` on the stage netlists with ``values_file``'s values."""
     return Study("sensitivity to the assumed op-amp figures (GBW, AOL)", __name__, "run_sensitivity",
-                 args=(Path(values_file),), inputs=(Path(values_file), _HERE),
+                 args=(Path(values_file),), inputs=(Path(values_file),),
                  code=("bioflight.analysis.ocellar.sensitivity", "bioflight.analysis.devices.isl28208"))
 
 
@@ -76,7 +73,7 @@ def accelerometers(progress, board_folder):
     """``board_folder``: the daughterboard's KiCad project (its ERC, DRC and netlist are in the study)."""
     return Study("accelerometer array: model, figs. 2.9-2.11, calibration, subsets (ch. 2.2, 3.3, 3.4)",
                  __name__, "run_accelerometers", options=(("progress", progress),),
-                 inputs=(Path(board_folder), _HERE), code=("bioflight.analysis.accel.verification",))
+                 inputs=(Path(board_folder),), code=("bioflight.analysis.accel.verification",))
 
 
 FLIGHT_MODELS = "flight control: the 6-DOF model, the loops of ch. 4.2, the loops in ngspice (ch. 4)"
@@ -85,11 +82,11 @@ FLIGHT_MODELS = "flight control: the 6-DOF model, the loops of ch. 4.2, the loop
 def flight_models(progress):
     """The flight studies that read no board (they stay cached across edits of the ocellar board)."""
     return Study(FLIGHT_MODELS, __name__, "run_flight_models", options=(("progress", progress),),
-                 inputs=(_HERE,), code=("bioflight.analysis.flight.all",))
+                 code=("bioflight.analysis.flight.all",))
 
 
 def flight_board(chain, progress):
     """The ocellar board in the roll loop, and sampled: after :func:`flight_models`, whose gyro trials it takes."""
     return Study("flight control: the ocellar board in the roll loop, analog and sampled (ch. 4, table 4.1)",
                  __name__, "run_flight_board", args=(chain,), options=(("progress", progress),),
-                 inputs=(_HERE,), code=("bioflight.analysis.flight.all",), needs=(("models", FLIGHT_MODELS),))
+                 code=("bioflight.analysis.flight.all",), needs=(("models", FLIGHT_MODELS),))

@@ -17,6 +17,7 @@ run in this process, one after the other).
 """
 
 import importlib
+import importlib.util
 import os
 import signal
 import sys
@@ -25,6 +26,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from importlib import metadata
 from multiprocessing import get_context
+from pathlib import Path
 
 from bioflight.analysis.tools import cache
 from bioflight.analysis.tools.errors import BioflightError
@@ -54,7 +56,8 @@ class Study:
     (importable, so a worker can run it). ``args`` and ``inputs`` (text, numbers, Paths of files or
     folders it reads) are in the cache key; ``options`` are not, so they must not change the
     result (progress lines, a worker count); ``cache`` False runs it every time. ``code`` names
-    the modules whose source is the study's code version when ``module`` is only a wrapper.
+    the modules whose source is the study's code version when ``module`` is only a wrapper (whose
+    own text is then in the key too).
     ``needs`` are (keyword, title) pairs: the result of the study ``title`` (submitted before) is
     passed as that keyword, and its cache key goes into this one's."""
     title: str
@@ -85,7 +88,8 @@ def versions():
 def study_key(study, tools, needed=()):
     """The digest a study's cache entry is stored under (see the module's docstring); ``tools``
     is :func:`versions`, ``needed`` the keys of the studies whose results it is given."""
-    return cache.digest("study", study.module, study.name, study.args, *study.inputs,
+    wrapper = [Path(importlib.util.find_spec(study.module).origin)] if study.code else []
+    return cache.digest("study", study.module, study.name, study.args, *study.inputs, *wrapper,
                         *cache.source_closure(*study.code_modules), SPICE_DIR, tools, *needed)
 
 
